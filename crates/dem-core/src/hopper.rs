@@ -1,0 +1,221 @@
+//! The lab slot hopper of the seed paper (shared/reference/lab-hopper.md),
+//! built from a few numbers: a wedge hopper of given width, depth and outlet,
+//! half-angle beta from the vertical (90 deg is a flat floor), a gate under
+//! the outlet that is removed at a set time, and a sink below it.
+//!
+//! Frame: x across the width (0..width), y through the depth (0..depth),
+//! z up; the outlet is the slot x in [(width - outlet)/2, (width + outlet)/2]
+//! at z = outlet_height, across the whole depth.
+
+use crate::scene::{ParticleSource, Region, Shape, Sink, Vec3, Wall, WallShape};
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HopperSpec {
+    /// beta, degrees from the vertical, in (0, 90].
+    pub half_angle_deg: f64,
+    #[serde(default = "default_width")]
+    pub width: f64,
+    #[serde(default = "default_depth")]
+    pub depth: f64,
+    #[serde(default = "default_outlet")]
+    pub outlet_width: f64,
+    #[serde(default = "default_outlet_height")]
+    pub outlet_height: f64,
+    /// The gate is removed at this time, s: long enough for the fill to settle.
+    pub gate_open_time: f64,
+    /// How far below the outlet the sink removes particles, m.
+    #[serde(default = "default_sink_below")]
+    pub sink_below: f64,
+    pub fill: HopperFill,
+}
+
+/// The particles dropped into the hopper before the gate opens.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HopperFill {
+    pub count: usize,
+    pub shape: Shape,
+    pub material: String,
+    #[serde(default)]
+    pub seed: u64,
+    /// Lattice gap as a fraction of the diameter.
+    #[serde(default = "default_fill_gap")]
+    pub gap: f64,
+    /// Random initial speed, m/s, so that the fill settles into a random packing.
+    #[serde(default = "default_fill_speed")]
+    pub random_speed: f64,
+}
+
+fn default_width() -> f64 {
+    0.14
+}
+fn default_depth() -> f64 {
+    0.05
+}
+fn default_outlet() -> f64 {
+    0.04
+}
+fn default_outlet_height() -> f64 {
+    0.30
+}
+fn default_sink_below() -> f64 {
+    0.03
+}
+fn default_fill_gap() -> f64 {
+    0.2
+}
+fn default_fill_speed() -> f64 {
+    0.1
+}
+
+/// What a hopper expands into.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HopperParts {
+    pub walls: Vec<Wall>,
+    pub sink: Sink,
+    pub fill: ParticleSource,
+}
+
+impl HopperSpec {
+    /// Rise of each floor over its horizontal run: run / tan(beta).
+    pub fn floor_rise(&self) -> f64 {
+        let run = 0.5 * (self.width - self.outlet_width);
+        let beta = self.half_angle_deg.to_radians();
+        if self.half_angle_deg >= 90.0 {
+            0.0
+        } else {
+            run / beta.tan()
+        }
+    }
+
+    /// Checks the numbers: `Err((field, problem, fix))`.
+    pub fn check(&self) -> Result<(), (&'static str, String, String)> {
+        let positive = [
+            ("width", self.width),
+            ("depth", self.depth),
+            ("outlet_width", self.outlet_width),
+            ("sink_below", self.sink_below),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err((field, format!("{v} must be a positive length in m"), format!("give {field} in metres, e.g. the lab hopper's")));
+            }
+        }
+        if !(self.half_angle_deg > 0.0 && self.half_angle_deg <= 90.0) {
+            return Err((
+                "half_angle_deg",
+                format!("{} is outside (0, 90]", self.half_angle_deg),
+                "give the half-angle from the vertical in degrees: 30, 60 or 90 (flat floor)".into(),
+            ));
+        }
+        if self.outlet_width >= self.width {
+            return Err((
+                "outlet_width",
+                format!("{} is not narrower than the hopper ({})", self.outlet_width, self.width),
+                "make the outlet narrower than the width".into(),
+            ));
+        }
+        if !(self.gate_open_time.is_finite() && self.gate_open_time >= 0.0) {
+            return Err(("gate_open_time", format!("{} is not a time", self.gate_open_time), "give the gate opening time in s, after the fill has settled".into()));
+        }
+        Ok(())
+    }
+
+    pub fn build(&self) -> HopperParts {
+        let (w, d, zo) = (self.width, self.depth, self.outlet_height);
+        let left = 0.5 * (w - self.outlet_width);
+        let right = left + self.outlet_width;
+        let zt = zo + self.floor_rise();
+        let plane = |name: &str, point: Vec3, normal: Vec3| Wall {
+            name: name.into(),
+            shape: WallShape::Plane { point, normal },
+            removed_at: None,
+        };
+        let polygon = |name: &str, vertices: Vec<Vec3>, removed_at: Option<f64>| Wall {
+            name: name.into(),
+            shape: WallShape::Polygon { vertices },
+            removed_at,
+        };
+        let walls = vec![
+            plane("left side", [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            plane("right side", [w, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            plane("front", [0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+            plane("back", [0.0, d, 0.0], [0.0, -1.0, 0.0]),
+            polygon(
+                "left floor",
+                vec![[0.0, 0.0, zt], [left, 0.0, zo], [left, d, zo], [0.0, d, zt]],
+                None,
+            ),
+            polygon(
+                "right floor",
+                vec![[right, 0.0, zo], [w, 0.0, zt], [w, d, zt], [right, d, zo]],
+                None,
+            ),
+            polygon(
+                "gate",
+                vec![[left, 0.0, zo], [right, 0.0, zo], [right, d, zo], [left, d, zo]],
+                Some(self.gate_open_time),
+            ),
+        ];
+        let sink = Sink {
+            point: [0.5 * w, 0.5 * d, zo - self.sink_below],
+            normal: [0.0, 0.0, 1.0],
+        };
+        let fill = ParticleSource::Lattice {
+            count: self.fill.count,
+            shape: self.fill.shape,
+            material: self.fill.material.clone(),
+            // Tall enough for any fill; sites inside the floors are skipped.
+            region: Region {
+                min: [0.0, 0.0, zo],
+                max: [w, d, zo + 100.0 * w.max(d)],
+            },
+            gap: self.fill.gap,
+            random_speed: self.fill.random_speed,
+            seed: self.fill.seed,
+        };
+        HopperParts { walls, sink, fill }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(beta: f64) -> HopperSpec {
+        HopperSpec {
+            half_angle_deg: beta,
+            width: 0.14,
+            depth: 0.05,
+            outlet_width: 0.04,
+            outlet_height: 0.30,
+            gate_open_time: 0.5,
+            sink_below: 0.03,
+            fill: HopperFill {
+                count: 10,
+                shape: Shape::Sphere { radius: 0.004 },
+                material: "bead".into(),
+                seed: 1,
+                gap: 0.2,
+                random_speed: 0.0,
+            },
+        }
+    }
+
+    #[test]
+    fn floor_rise_matches_the_lab_hopper() {
+        // lab-hopper.md: 2.89 cm for beta = 60, 8.7 cm for 30, flat for 90.
+        assert!((spec(60.0).floor_rise() - 0.0289).abs() < 1e-4);
+        assert!((spec(30.0).floor_rise() - 0.0866).abs() < 1e-4);
+        assert_eq!(spec(90.0).floor_rise(), 0.0);
+    }
+
+    #[test]
+    fn bad_angles_are_refused() {
+        assert_eq!(spec(0.0).check().unwrap_err().0, "half_angle_deg");
+        assert_eq!(spec(95.0).check().unwrap_err().0, "half_angle_deg");
+        assert!(spec(30.0).check().is_ok());
+    }
+}

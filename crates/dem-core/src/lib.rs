@@ -1,0 +1,28 @@
+//! # dem-core
+//!
+//! The model of the DEM simulator, shared by every backend: the scene format
+//! ([`scene`]), its checked expansion ([`model::Model`]), materials and pair
+//! coefficients ([`material`]), the contact force law ([`contact_law`]), wall
+//! geometry ([`geometry`]), time integration ([`integrator`]) and the
+//! [`Backend`] trait. SI units throughout: m, kg, s, N.
+//!
+//! Driving a simulation takes a dozen lines; see the crate docs of `dem-cpu`
+//! for a complete example.
+
+pub mod backend;
+pub mod contact_law;
+pub mod error;
+pub mod generate;
+pub mod geometry;
+pub mod hopper;
+pub mod integrator;
+pub mod material;
+pub mod model;
+pub mod real;
+pub mod rng;
+pub mod scene;
+
+pub use backend::{Backend, Discharge, Fields, Start, State, Summary};
+pub use error::{RunError, SceneError};
+pub use model::Model;
+pub use real::Real;

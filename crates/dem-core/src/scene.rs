@@ -1,0 +1,236 @@
+//! The scene file format (RON, SI units: m, kg, s, N). A scene is what a user
+//! writes; `Model::from_scene` turns it into the checked, expanded model that
+//! backends run.
+
+use crate::contact_law::TangentialModel;
+use crate::hopper::HopperSpec;
+use crate::material::Material;
+use serde::{Deserialize, Serialize};
+
+pub type Vec3 = [f64; 3];
+
+/// A whole simulation as written in a `.ron` file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// m/s^2.
+    pub gravity: Vec3,
+    /// s.
+    pub time_step: f64,
+    /// s.
+    pub end_time: f64,
+    #[serde(default)]
+    pub output: Output,
+    pub materials: Vec<Material>,
+    #[serde(default)]
+    pub contact: ContactModel,
+    #[serde(default)]
+    pub particles: Vec<ParticleSource>,
+    #[serde(default)]
+    pub walls: Vec<Wall>,
+    #[serde(default)]
+    pub sinks: Vec<Sink>,
+    /// The lab slot hopper: expands into walls, a gate, a sink and a fill.
+    #[serde(default)]
+    pub hopper: Option<HopperSpec>,
+    #[serde(default)]
+    pub limits: Limits,
+}
+
+/// When results are written.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Interval of the discharge curve and progress samples, s.
+    #[serde(default = "default_interval")]
+    pub interval: f64,
+    /// Interval of particle trajectories (`--trace`), s; defaults to `interval`.
+    #[serde(default)]
+    pub trace_interval: Option<f64>,
+}
+
+fn default_interval() -> f64 {
+    0.01
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Self {
+            interval: default_interval(),
+            trace_interval: None,
+        }
+    }
+}
+
+/// The optional pieces of the contact model. Each costs nothing when off.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ContactModel {
+    #[serde(default)]
+    pub tangential: TangentialModel,
+    /// Turns on the materials' rolling resistance.
+    #[serde(default)]
+    pub rolling_resistance: bool,
+}
+
+impl Default for ContactModel {
+    fn default() -> Self {
+        Self {
+            tangential: TangentialModel::StickSlip,
+            rolling_resistance: false,
+        }
+    }
+}
+
+/// Bounds that stop a run whose numerics have run away.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Limits {
+    /// Largest overlap allowed, as a fraction of the smaller radius.
+    #[serde(default = "default_max_overlap")]
+    pub max_overlap: f64,
+    /// Largest allowed rise of mechanical energy (kinetic + gravitational)
+    /// above its starting value, as a fraction of the energy scale of the scene.
+    #[serde(default = "default_energy_growth")]
+    pub max_energy_growth: f64,
+}
+
+fn default_max_overlap() -> f64 {
+    0.1
+}
+fn default_energy_growth() -> f64 {
+    0.05
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            max_overlap: default_max_overlap(),
+            max_energy_growth: default_energy_growth(),
+        }
+    }
+}
+
+/// A particle shape. Convex polyhedra join as further variants.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub enum Shape {
+    /// Radius in m.
+    Sphere { radius: f64 },
+}
+
+impl Shape {
+    pub fn volume(&self) -> f64 {
+        match self {
+            Shape::Sphere { radius } => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
+        }
+    }
+    /// Moment of inertia per unit mass about the centre.
+    pub fn inertia_per_mass(&self) -> f64 {
+        match self {
+            Shape::Sphere { radius } => 0.4 * radius * radius,
+        }
+    }
+    /// Radius of the smallest sphere about the centre that holds the shape.
+    pub fn bounding_radius(&self) -> f64 {
+        match self {
+            Shape::Sphere { radius } => *radius,
+        }
+    }
+}
+
+/// An axis-aligned box, m.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    pub min: Vec3,
+    pub max: Vec3,
+}
+
+/// Where particles come from.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub enum ParticleSource {
+    /// One particle, given explicitly.
+    Particle {
+        shape: Shape,
+        material: String,
+        position: Vec3,
+        #[serde(default)]
+        velocity: Vec3,
+        #[serde(default)]
+        angular_velocity: Vec3,
+        /// Unit quaternion (w, x, y, z).
+        #[serde(default = "identity_quaternion")]
+        orientation: [f64; 4],
+    },
+    /// `count` particles on a jittered cubic lattice filling `region` from
+    /// its bottom (lowest along gravity) up; sites that touch a wall are
+    /// skipped. Settles into a loose random packing under gravity.
+    Lattice {
+        count: usize,
+        shape: Shape,
+        material: String,
+        region: Region,
+        /// Gap between neighbouring particles as a fraction of the diameter.
+        #[serde(default = "default_gap")]
+        gap: f64,
+        /// Random initial speed of each particle, m/s (breaks the lattice's symmetry).
+        #[serde(default)]
+        random_speed: f64,
+        #[serde(default)]
+        seed: u64,
+    },
+    /// `count` particles at random non-overlapping places in `region`
+    /// (random sequential addition), as if poured.
+    Random {
+        count: usize,
+        shape: Shape,
+        material: String,
+        region: Region,
+        #[serde(default)]
+        seed: u64,
+    },
+}
+
+fn identity_quaternion() -> [f64; 4] {
+    [1.0, 0.0, 0.0, 0.0]
+}
+fn default_gap() -> f64 {
+    0.1
+}
+
+/// A fixed wall.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Wall {
+    #[serde(default)]
+    pub name: String,
+    pub shape: WallShape,
+    /// The wall is taken away at this time, s (a gate).
+    #[serde(default)]
+    pub removed_at: Option<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub enum WallShape {
+    /// An infinite plane; particles stay on the side `normal` points to.
+    Plane { point: Vec3, normal: Vec3 },
+    /// A convex planar polygon, vertices in order; touched from both sides.
+    Polygon { vertices: Vec<Vec3> },
+    /// A triangle mesh: vertices and triangles as index triples.
+    Mesh {
+        vertices: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+    },
+}
+
+/// A plane that removes and counts the particles whose centres pass behind it
+/// (against `normal`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Sink {
+    pub point: Vec3,
+    pub normal: Vec3,
+}
