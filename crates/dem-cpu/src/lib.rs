@@ -1,1 +1,430 @@
+//! # dem-cpu: the reference backend
+//!
+//! Runs a [`Model`] on the CPU with rayon, one task per particle, each
+//! particle gathering the forces of its own contacts. The result is the same
+//! bits for any number of threads. `CpuBackend<f64>` is the accuracy
+//! reference; `CpuBackend<f32>` computes what the GPU backend computes.
+//!
+//! ```
+//! use dem_core::{Backend, Fields, Model};
+//! use dem_cpu::{CpuBackend, CpuOptions};
+//!
+//! let scene = r#"Scene(
+//!     name: "drop", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 0.2,
+//!     materials: [Material(name: "bead", density: 1600, restitution: 0.5,
+//!         friction: 0.3, wall_friction: 0.3, stiffness: Normal(3.2e5))],
+//!     particles: [Particle(shape: Sphere(radius: 0.004), material: "bead",
+//!         position: (0, 0, 0.05))],
+//!     walls: [(shape: Plane(point: (0, 0, 0), normal: (0, 0, 1)))],
+//! )"#;
+//! let model = Model::parse(scene, "example").unwrap();
+//! let mut sim = CpuBackend::<f64>::new(&model, CpuOptions::default()).unwrap();
+//! sim.step(50_000).unwrap(); // 0.5 s: the bounces have died out
+//! let state = sim.query(Fields { positions: true, ..Fields::NONE });
+//! let z = state.positions[0][2];
+//! assert!((z - 0.004).abs() < 1e-4, "the bead has come to rest on the floor: z = {z}");
+//! ```
 
+mod forces;
+mod neighbors;
+mod particles;
+mod walls;
+
+use dem_core::backend::{Backend, Discharge, Fields, Start, State, Summary};
+use dem_core::error::{RunError, SceneError};
+use dem_core::integrator::{drift, half_kick};
+use dem_core::model::Model;
+use dem_core::real::{vec_of, vec_to_f64, Real};
+use forces::{gather, Deepest, Laws, Springs};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use neighbors::NeighborList;
+use particles::Particle;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+use walls::{WallTouch, Walls};
+
+/// Settings of the CPU backend that do not change the physics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CpuOptions {
+    /// Worker threads; 0 takes one per core.
+    pub threads: usize,
+    /// Verlet skin as a fraction of the largest particle diameter.
+    pub skin: f64,
+}
+
+impl Default for CpuOptions {
+    fn default() -> Self {
+        Self {
+            threads: 0,
+            skin: DEFAULT_SKIN,
+        }
+    }
+}
+
+/// Skin chosen by measurement (docs/BENCHMARKS.md, "Broad phase").
+pub const DEFAULT_SKIN: f64 = 0.1;
+
+/// How often the energy is checked, in steps (an O(N) sum).
+const ENERGY_CHECK_EVERY: u64 = 200;
+
+/// Wall-clock time spent in each stage of the step, for profiling.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    pub integrate: Duration,
+    pub sinks: Duration,
+    pub neighbors: Duration,
+    pub forces: Duration,
+    pub checks: Duration,
+}
+
+pub struct CpuBackend<R: Real = f64> {
+    model: Model,
+    options: CpuOptions,
+    pool: rayon::ThreadPool,
+    laws: Laws<R>,
+    walls: Walls<R>,
+    particles: Vec<Particle<R>>,
+    force: Vec<Vector3<R>>,
+    torque: Vec<Vector3<R>>,
+    springs: Option<Vec<Springs<R>>>,
+    lists: NeighborList<R>,
+    steps: u64,
+    contacts: usize,
+    deepest: Deepest,
+    discharges: Vec<Discharge>,
+    /// Mechanical energy may not rise above this (J); lowered as sinks take energy out.
+    energy_ceiling: f64,
+    energy_scale: f64,
+    times: StageTimes,
+}
+
+impl<R: Real> CpuBackend<R> {
+    pub fn new(model: &Model, options: CpuOptions) -> Result<Self, SceneError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(options.threads)
+            .build()
+            .map_err(|e| SceneError::new("--threads", format!("cannot start the thread pool: {e}"), "use fewer threads"))?;
+        let gravity = vec_of(model.gravity.into());
+        let laws = Laws::new(&model.materials, model.contact.tangential, model.contact.rolling_resistance, model.time_step, gravity);
+        let skin = R::of(options.skin * 2.0 * model.max_radius());
+        let mut backend = Self {
+            model: model.clone(),
+            options,
+            pool,
+            laws,
+            walls: Walls::new(&model.walls),
+            particles: Vec::new(),
+            force: Vec::new(),
+            torque: Vec::new(),
+            springs: None,
+            lists: NeighborList::new(skin),
+            steps: 0,
+            contacts: 0,
+            deepest: Deepest::NONE,
+            discharges: Vec::new(),
+            energy_ceiling: 0.0,
+            energy_scale: 0.0,
+            times: StageTimes::default(),
+        };
+        backend.reset(Start::Scene(model))?;
+        Ok(backend)
+    }
+
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.model.time_step
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    pub fn stage_times(&self) -> StageTimes {
+        self.times
+    }
+
+    /// Neighbour-list rebuilds so far.
+    pub fn list_builds(&self) -> u64 {
+        self.lists.builds
+    }
+
+    /// Bytes of particle state, lists and springs held now (for the memory report).
+    pub fn state_bytes(&self) -> usize {
+        let n = self.particles.len();
+        n * (std::mem::size_of::<Particle<R>>() + 2 * std::mem::size_of::<Vector3<R>>())
+            + self.lists.bytes()
+            + self.springs.as_ref().map_or(0, |s| {
+                s.iter().map(|v| 24 + v.capacity() * std::mem::size_of::<(u64, Vector3<R>)>()).sum()
+            })
+    }
+
+    fn mechanical_energy(&self) -> f64 {
+        // Sequential sum: the same bits for any thread count.
+        self.particles.iter().map(|p| p.kinetic_energy() + self.potential_energy(p)).sum()
+    }
+
+    fn potential_energy(&self, p: &Particle<R>) -> f64 {
+        -(p.mass * self.laws.gravity.dot(&p.pos)).to_f64()
+    }
+
+    fn set_particles(&mut self, particles: Vec<Particle<R>>, steps: u64) {
+        let n = particles.len();
+        self.particles = particles;
+        self.force = vec![Vector3::zeros(); n];
+        self.torque = vec![Vector3::zeros(); n];
+        self.springs = self.laws.has_springs().then(|| vec![Vec::new(); n]);
+        self.steps = steps;
+        self.discharges.clear();
+        self.times = StageTimes::default();
+        self.lists.builds = 0;
+        self.pool.install(|| {
+            self.lists.rebuild(&self.particles, &self.walls);
+        });
+        self.compute_forces();
+        let g = self.model.gravity.norm();
+        let heights: Vec<f64> = self.particles.iter().map(|p| self.potential_energy(p) / p.mass.to_f64()).collect();
+        let span = heights.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - heights.iter().cloned().fold(f64::INFINITY, f64::min);
+        let kinetic: f64 = self.particles.iter().map(|p| p.kinetic_energy()).sum();
+        let mass = self.model.total_mass();
+        self.energy_scale = kinetic + mass * (span.max(0.0) + g * 4.0 * self.model.max_radius()) + 1e-300;
+        self.energy_ceiling = self.mechanical_energy();
+    }
+
+    fn compute_forces(&mut self) {
+        let time = self.time();
+        let (particles, lists, walls, laws) = (&self.particles, &self.lists, &self.walls, &self.laws);
+        let outputs = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
+        let run = |touches: &mut Vec<WallTouch<R>>, i: usize, f: &mut Vector3<R>, t: &mut Vector3<R>, springs: Option<&mut Springs<R>>| {
+            let g = gather(i, particles, lists, walls, laws, time, springs, touches);
+            *f = g.force;
+            *t = g.torque;
+            (g.contacts as usize, g.deepest)
+        };
+        let combine = |a: (usize, Deepest), b: (usize, Deepest)| (a.0 + b.0, a.1.max(b.1));
+        let none = || (0usize, Deepest::NONE);
+        let (contacts, deepest) = self.pool.install(|| match &mut self.springs {
+            Some(springs) => outputs
+                .zip(springs.par_iter_mut())
+                .enumerate()
+                .map_init(Vec::new, |touches, (i, ((f, t), s))| run(touches, i, f, t, Some(s)))
+                .reduce(none, combine),
+            None => outputs
+                .enumerate()
+                .map_init(Vec::new, |touches, (i, (f, t))| run(touches, i, f, t, None))
+                .reduce(none, combine),
+        });
+        self.contacts = contacts;
+        self.deepest = deepest;
+    }
+
+    fn half_kicks(&mut self) {
+        let half_dt = R::of(0.5 * self.model.time_step);
+        let (force, torque) = (&self.force, &self.torque);
+        self.pool.install(|| {
+            self.particles.par_iter_mut().zip(force.par_iter().zip(torque.par_iter())).for_each(|(p, (f, t))| {
+                half_kick(&mut p.vel, &mut p.omega, f, t, R::one() / p.mass, R::one() / p.inertia, half_dt);
+            })
+        });
+    }
+
+    /// Drift, and report the first particle whose state is no longer finite.
+    fn drifts(&mut self) -> Option<u32> {
+        let dt = R::of(self.model.time_step);
+        self.pool.install(|| {
+            self.particles
+                .par_iter_mut()
+                .filter_map(|p| {
+                    drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt);
+                    let finite = p.pos.iter().chain(p.vel.iter()).chain(p.omega.iter()).all(|c| c.is_finite());
+                    (!finite).then_some(p.id)
+                })
+                .min()
+        })
+    }
+
+    /// Removes the particles behind a sink; true if any went.
+    fn apply_sinks(&mut self) -> bool {
+        if self.model.sinks.is_empty() {
+            return false;
+        }
+        let sinks: Vec<(Vector3<R>, Vector3<R>)> = self.model.sinks.iter().map(|s| (vec_of(s.point), vec_of(s.normal))).collect();
+        let behind = |p: &Particle<R>| sinks.iter().any(|(pt, n)| (p.pos - pt).dot(n) < R::zero());
+        if !self.pool.install(|| self.particles.par_iter().any(behind)) {
+            return false;
+        }
+        let time = self.time();
+        let mut keep = Vec::with_capacity(self.particles.len());
+        for p in &self.particles {
+            let gone = behind(p);
+            if gone {
+                self.discharges.push(Discharge { time, id: p.id, mass: p.mass.to_f64() });
+                self.energy_ceiling -= p.kinetic_energy() + self.potential_energy(p);
+            }
+            keep.push(!gone);
+        }
+        let mut k = keep.iter();
+        self.particles.retain(|_| *k.next().unwrap());
+        // Forces are recomputed for the survivors before they are used again.
+        self.force.truncate(self.particles.len());
+        self.torque.truncate(self.particles.len());
+        if let Some(s) = &mut self.springs {
+            let mut k = keep.iter();
+            s.retain(|_| *k.next().unwrap());
+        }
+        true
+    }
+
+    fn run_error(&self, problem: String, fix: String) -> RunError {
+        RunError { time: self.time(), step: self.steps, problem, fix }
+    }
+
+    fn check_overlap(&self) -> Result<(), RunError> {
+        let d = self.deepest;
+        if d.ratio <= self.model.limits.max_overlap {
+            return Ok(());
+        }
+        let with = match d.b {
+            Some(b) => format!("particles {} and {b}", d.a),
+            None => format!("particle {} and wall {}", d.a, self.model.walls[self.walls.wall_of[d.element as usize] as usize].name),
+        };
+        Err(self.run_error(
+            format!("the overlap of {with} reached {:.1} % of the radius (limit {:.1} %)", 100.0 * d.ratio, 100.0 * self.model.limits.max_overlap),
+            format!("the contact is too soft for the loads or the step too coarse: raise the stiffness, or lower time_step (now {:e} s); or raise limits.max_overlap if this is intended", self.model.time_step),
+        ))
+    }
+
+    fn check_energy(&self) -> Result<(), RunError> {
+        let e = self.mechanical_energy();
+        let rise = e - self.energy_ceiling;
+        if rise.is_finite() && rise <= self.model.limits.max_energy_growth * self.energy_scale {
+            return Ok(());
+        }
+        Err(self.run_error(
+            format!("mechanical energy rose by {rise:.3e} J above its start ({:.1} % of the scene's energy scale {:.3e} J): the integration is unstable", 100.0 * rise / self.energy_scale, self.energy_scale),
+            format!("lower time_step (now {:e} s) to a tenth of the contact time or less", self.model.time_step),
+        ))
+    }
+
+    /// One velocity-Verlet step: the step loop, stage by stage.
+    fn step_once(&mut self) -> Result<(), RunError> {
+        let t0 = Instant::now();
+        self.half_kicks();
+        let bad = self.drifts();
+        self.steps += 1;
+        let t1 = Instant::now();
+        self.times.integrate += t1 - t0;
+        if let Some(id) = bad {
+            return Err(self.run_error(
+                format!("particle {id} has a non-finite position or velocity"),
+                format!("the integration blew up: lower time_step (now {:e} s)", self.model.time_step),
+            ));
+        }
+        let removed = self.apply_sinks();
+        let t2 = Instant::now();
+        self.times.sinks += t2 - t1;
+        if removed || self.pool.install(|| self.lists.stale(&self.particles)) {
+            self.pool.install(|| self.lists.rebuild(&self.particles, &self.walls));
+        }
+        let t3 = Instant::now();
+        self.times.neighbors += t3 - t2;
+        self.compute_forces();
+        let t4 = Instant::now();
+        self.times.forces += t4 - t3;
+        self.half_kicks();
+        self.times.integrate += t4.elapsed();
+        let t5 = Instant::now();
+        self.check_overlap()?;
+        if self.steps % ENERGY_CHECK_EVERY == 0 {
+            self.check_energy()?;
+        }
+        self.times.checks += t5.elapsed();
+        Ok(())
+    }
+}
+
+impl<R: Real> Backend for CpuBackend<R> {
+    fn describe(&self) -> String {
+        format!(
+            "cpu ({}, {} threads, skin {} d)",
+            std::any::type_name::<R>(),
+            self.pool.current_num_threads(),
+            self.options.skin
+        )
+    }
+
+    fn step(&mut self, n: u64) -> Result<(), RunError> {
+        for _ in 0..n {
+            self.step_once()?;
+        }
+        Ok(())
+    }
+
+    fn query(&self, fields: Fields) -> State {
+        let ps = &self.particles;
+        let pick = |on: bool, f: &dyn Fn(&Particle<R>) -> [f64; 3]| if on { ps.iter().map(f).collect() } else { Vec::new() };
+        State {
+            summary: Summary {
+                time: self.time(),
+                steps: self.steps,
+                particles: ps.len(),
+                contacts: self.contacts,
+                kinetic_energy: ps.iter().map(|p| p.kinetic_energy()).sum(),
+                discharged_count: self.discharges.len(),
+                discharged_mass: self.discharges.iter().map(|d| d.mass).sum(),
+            },
+            ids: ps.iter().map(|p| p.id).collect(),
+            positions: pick(fields.positions, &|p| vec_to_f64(&p.pos)),
+            velocities: pick(fields.velocities, &|p| vec_to_f64(&p.vel)),
+            angular_velocities: pick(fields.angular_velocities, &|p| vec_to_f64(&p.omega)),
+            orientations: if fields.orientations {
+                ps.iter().map(|p| {
+                    let q = p.orient.quaternion();
+                    [q.w.to_f64(), q.i.to_f64(), q.j.to_f64(), q.k.to_f64()]
+                }).collect()
+            } else {
+                Vec::new()
+            },
+            forces: if fields.forces { self.force.iter().map(vec_to_f64).collect() } else { Vec::new() },
+            torques: if fields.torques { self.torque.iter().map(vec_to_f64).collect() } else { Vec::new() },
+        }
+    }
+
+    fn discharges(&self) -> Vec<Discharge> {
+        self.discharges.clone()
+    }
+
+    fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError> {
+        let (model, saved) = match start {
+            Start::Scene(m) => (m, None),
+            Start::Saved(m, s) => (m, Some(s)),
+        };
+        if !std::ptr::eq(model, &self.model) && *model != self.model {
+            *self = Self::new(model, self.options)?;
+        }
+        let mut particles: Vec<Particle<R>> = model.particles.iter().map(Particle::from_init).collect();
+        let mut steps = 0;
+        if let Some(s) = saved {
+            let n = s.ids.len();
+            if [s.positions.len(), s.velocities.len(), s.angular_velocities.len(), s.orientations.len()].iter().any(|&l| l != n) {
+                return Err(SceneError::new("saved state", "lacks positions, velocities, angular velocities or orientations", "save it with query(Fields::MOTION)"));
+            }
+            let mut restored = Vec::with_capacity(n);
+            for k in 0..n {
+                let id = s.ids[k] as usize;
+                let Some(base) = particles.get(id) else {
+                    return Err(SceneError::new(format!("saved state, entry {k}"), format!("particle id {id} is not in the scene"), "restart with the scene the state was saved from"));
+                };
+                let mut p = *base;
+                p.pos = vec_of(s.positions[k]);
+                p.vel = vec_of(s.velocities[k]);
+                p.omega = vec_of(s.angular_velocities[k]);
+                let q = s.orientations[k];
+                p.orient = UnitQuaternion::new_normalize(Quaternion::new(R::of(q[0]), R::of(q[1]), R::of(q[2]), R::of(q[3])));
+                restored.push(p);
+            }
+            particles = restored;
+            steps = (s.summary.time / model.time_step).round() as u64;
+        }
+        self.set_particles(particles, steps);
+        Ok(())
+    }
+}

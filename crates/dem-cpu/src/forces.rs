@@ -1,0 +1,251 @@
+//! Force stage: each particle gathers the forces of its own contacts (no
+//! atomics, no locks), so the result is the same bits for any thread count.
+//! A pair is always evaluated with the lower id as body `a`, so its two
+//! particles compute exactly opposite forces and the same spring history.
+
+use crate::neighbors::NeighborList;
+use crate::particles::Particle;
+use crate::walls::{WallTouch, Walls};
+use dem_core::contact_law::{
+    contact_force, effective_mass, sphere_sphere, ContactLaw, TangentialLaw, TangentialModel,
+};
+use dem_core::material::{MaterialTable, PairCoefficients, PairStiffness};
+use dem_core::real::Real;
+use nalgebra::Vector3;
+
+/// Key of a spring in a particle's history: the partner's id, or a wall element.
+pub type SpringKey = u64;
+const WALL_KEY: u64 = 1 << 63;
+
+/// Tangential springs of one particle's contacts, from the last step.
+pub type Springs<R> = Vec<(SpringKey, Vector3<R>)>;
+
+/// Pair coefficients in the backend's type, with K_n = fixed + per_mass * m_eff.
+#[derive(Clone, Copy, Debug)]
+struct PairLaw<R: Real> {
+    kn_fixed: R,
+    kn_per_mass: R,
+    two_zeta: R,
+    friction: R,
+    rolling_friction: R,
+}
+
+impl<R: Real> PairLaw<R> {
+    fn new(c: &PairCoefficients, rolling: bool) -> Self {
+        let (fixed, per_mass) = match c.stiffness {
+            PairStiffness::Fixed(k) => (k, 0.0),
+            PairStiffness::PerEffectiveMass(f) => (0.0, f),
+        };
+        Self {
+            kn_fixed: R::of(fixed),
+            kn_per_mass: R::of(per_mass),
+            two_zeta: R::of(2.0 * c.damping_ratio),
+            friction: R::of(c.friction),
+            rolling_friction: R::of(if rolling { c.rolling_friction } else { 0.0 }),
+        }
+    }
+}
+
+/// All coefficients of the force law for one scene.
+#[derive(Clone, Debug)]
+pub struct Laws<R: Real> {
+    materials: usize,
+    pairs: Vec<PairLaw<R>>,
+    walls: Vec<PairLaw<R>>,
+    tangential: TangentialModel,
+    dt: R,
+    pub gravity: Vector3<R>,
+}
+
+impl<R: Real> Laws<R> {
+    pub fn new(
+        table: &MaterialTable,
+        tangential: TangentialModel,
+        rolling: bool,
+        dt: f64,
+        gravity: Vector3<R>,
+    ) -> Self {
+        let n = table.len();
+        let mut pairs = Vec::with_capacity(n * n);
+        for a in 0..n {
+            for b in 0..n {
+                pairs.push(PairLaw::new(table.pair(a, b), rolling));
+            }
+        }
+        Self {
+            materials: n,
+            pairs,
+            walls: (0..n).map(|a| PairLaw::new(table.wall(a), rolling)).collect(),
+            tangential,
+            dt: R::of(dt),
+            gravity,
+        }
+    }
+
+    pub fn has_springs(&self) -> bool {
+        matches!(self.tangential, TangentialModel::CundallStrack { .. })
+    }
+
+    #[inline(always)]
+    fn resolve(&self, p: &PairLaw<R>, m_eff: R) -> ContactLaw<R> {
+        let kn = p.kn_fixed + p.kn_per_mass * m_eff;
+        let cn = p.two_zeta * (kn * m_eff).sqrt();
+        let tangential = match self.tangential {
+            TangentialModel::StickSlip => TangentialLaw::StickSlip,
+            TangentialModel::CundallStrack {
+                stiffness_ratio,
+                damping_ratio,
+            } => TangentialLaw::CundallStrack {
+                kt: kn * R::of(stiffness_ratio),
+                ct: cn * R::of(damping_ratio),
+            },
+        };
+        ContactLaw {
+            kn,
+            cn,
+            friction: p.friction,
+            tangential,
+            rolling_friction: p.rolling_friction,
+            dt: self.dt,
+        }
+    }
+}
+
+/// The deepest overlap seen, relative to the smaller radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Deepest {
+    pub ratio: f64,
+    /// Particle ids; `b` is `None` for a wall, with the wall element.
+    pub a: u32,
+    pub b: Option<u32>,
+    pub element: u32,
+}
+
+impl Deepest {
+    pub const NONE: Deepest = Deepest {
+        ratio: 0.0,
+        a: u32::MAX,
+        b: None,
+        element: 0,
+    };
+
+    /// The deeper of two, ties to the lower id: independent of evaluation order.
+    pub fn max(self, other: Deepest) -> Deepest {
+        if other.ratio > self.ratio || (other.ratio == self.ratio && other.a < self.a) {
+            other
+        } else {
+            self
+        }
+    }
+}
+
+/// What the force stage found for one particle.
+#[derive(Clone, Copy, Debug)]
+pub struct Gathered<R: Real> {
+    pub force: Vector3<R>,
+    pub torque: Vector3<R>,
+    /// Contacts counted once: pairs where this particle is `a`, plus walls.
+    pub contacts: u32,
+    pub deepest: Deepest,
+}
+
+/// Sums the forces and torques on particle `i` at `time`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn gather<R: Real>(
+    i: usize,
+    particles: &[Particle<R>],
+    lists: &NeighborList<R>,
+    walls: &Walls<R>,
+    laws: &Laws<R>,
+    time: f64,
+    mut springs: Option<&mut Springs<R>>,
+    touches: &mut Vec<WallTouch<R>>,
+) -> Gathered<R> {
+    let me = &particles[i];
+    let body = me.body();
+    let mut force = laws.gravity * me.mass;
+    let mut torque = Vector3::zeros();
+    let mut contacts = 0;
+    let mut deepest = Deepest::NONE;
+    // Springs of this step, built from those of the last; written back at the end.
+    let old: Springs<R> = match springs.as_deref_mut() {
+        Some(s) => std::mem::take(s),
+        None => Vec::new(),
+    };
+    let mut new: Springs<R> = Vec::with_capacity(if springs.is_some() { old.len() + 2 } else { 0 });
+    let spring_for = |key: SpringKey, new: &mut Springs<R>| -> Option<usize> {
+        springs.as_ref()?;
+        let xi = old.iter().find(|(k, _)| *k == key).map_or(Vector3::zeros(), |s| s.1);
+        new.push((key, xi));
+        Some(new.len() - 1)
+    };
+
+    for &j in lists.particles.of(i) {
+        let other = &particles[j as usize];
+        // Canonical order: the lower id is body a.
+        let (a, b, mine) = if me.id < other.id {
+            (me, other, true)
+        } else {
+            (other, me, false)
+        };
+        let Some(geo) = sphere_sphere(&a.pos, a.radius, &b.pos, b.radius) else {
+            continue;
+        };
+        let m_eff = effective_mass(a.mass, Some(b.mass));
+        let pair = &laws.pairs[a.material as usize * laws.materials + b.material as usize];
+        let law = laws.resolve(pair, m_eff);
+        let slot = spring_for(other.id as u64, &mut new);
+        let (ba, bb) = (a.body(), b.body());
+        let f = contact_force(
+            &geo,
+            &ba,
+            Some(&bb),
+            m_eff,
+            &law,
+            slot.map(|s| &mut new[s].1),
+        );
+        if mine {
+            force += f.force_on_a;
+            torque += f.torque_on_a;
+            contacts += 1;
+            let ratio = (geo.overlap / a.radius.min(b.radius)).to_f64();
+            deepest = deepest.max(Deepest {
+                ratio,
+                a: a.id,
+                b: Some(b.id),
+                element: 0,
+            });
+        } else {
+            force -= f.force_on_a;
+            torque += f.torque_on_b;
+        }
+    }
+
+    walls.contacts(&me.pos, me.radius, lists.walls.of(i), time, touches);
+    for t in touches.iter() {
+        let pair = &laws.walls[me.material as usize];
+        let law = laws.resolve(pair, me.mass);
+        let slot = spring_for(WALL_KEY | t.element as u64, &mut new);
+        let f = contact_force(&t.geo, &body, None, me.mass, &law, slot.map(|s| &mut new[s].1));
+        force += f.force_on_a;
+        torque += f.torque_on_a;
+        contacts += 1;
+        deepest = deepest.max(Deepest {
+            ratio: (t.geo.overlap / me.radius).to_f64(),
+            a: me.id,
+            b: None,
+            element: t.element,
+        });
+    }
+
+    if let Some(s) = springs {
+        *s = new;
+    }
+    Gathered {
+        force,
+        torque,
+        contacts,
+        deepest,
+    }
+}

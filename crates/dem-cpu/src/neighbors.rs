@@ -1,0 +1,245 @@
+//! Broad phase: a uniform grid (counting sort into cells of the largest
+//! interaction range) builds a Verlet list of the particles and wall
+//! elements within reach plus a skin. The list is rebuilt only when some
+//! particle has moved more than half the skin since the last build, or when
+//! particles were removed (docs/DESIGN.md, "Broad phase", has the measurement
+//! that chose the skin).
+
+use crate::particles::Particle;
+use crate::walls::Walls;
+use dem_core::real::Real;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// Compressed rows: the neighbours of particle i are `items[start[i]..start[i + 1]]`.
+#[derive(Clone, Debug, Default)]
+pub struct Rows {
+    pub start: Vec<u32>,
+    pub items: Vec<u32>,
+}
+
+impl Rows {
+    #[inline(always)]
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.items[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+
+    /// Builds rows in parallel: `count(i)` then `fill(i, out)`, which must
+    /// write exactly `count(i)` items. The result does not depend on the
+    /// number of threads.
+    fn build(
+        n: usize,
+        count: impl Fn(usize) -> usize + Sync,
+        fill: impl Fn(usize, &mut [u32]) + Sync,
+    ) -> Rows {
+        let counts: Vec<u32> = (0..n).into_par_iter().map(|i| count(i) as u32).collect();
+        let mut start = Vec::with_capacity(n + 1);
+        let mut total = 0u32;
+        start.push(0);
+        for c in &counts {
+            total += c;
+            start.push(total);
+        }
+        let mut items = vec![0u32; total as usize];
+        let mut slices: Vec<&mut [u32]> = Vec::with_capacity(n);
+        let mut rest = items.as_mut_slice();
+        for c in &counts {
+            let (head, tail) = rest.split_at_mut(*c as usize);
+            slices.push(head);
+            rest = tail;
+        }
+        slices
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(i, out)| fill(i, out));
+        Rows { start, items }
+    }
+}
+
+/// The Verlet lists and what is needed to know when to rebuild them.
+#[derive(Clone, Debug)]
+pub struct NeighborList<R: Real> {
+    pub skin: R,
+    pub particles: Rows,
+    pub walls: Rows,
+    /// Positions at the last build.
+    anchor: Vec<Vector3<R>>,
+    pub builds: u64,
+}
+
+impl<R: Real> NeighborList<R> {
+    pub fn new(skin: R) -> Self {
+        Self {
+            skin,
+            particles: Rows::default(),
+            walls: Rows::default(),
+            anchor: Vec::new(),
+            builds: 0,
+        }
+    }
+
+    /// Whether some particle has moved far enough that a pair now within
+    /// reach may be missing from the list.
+    pub fn stale(&self, particles: &[Particle<R>]) -> bool {
+        if self.anchor.len() != particles.len() {
+            return true;
+        }
+        let limit = self.skin * R::of(0.5);
+        let limit2 = limit * limit;
+        particles
+            .par_iter()
+            .zip(self.anchor.par_iter())
+            .any(|(p, a)| (p.pos - a).norm_squared() > limit2)
+    }
+
+    pub fn rebuild(&mut self, particles: &[Particle<R>], walls: &Walls<R>) {
+        let n = particles.len();
+        self.builds += 1;
+        self.anchor = particles.iter().map(|p| p.pos).collect();
+        if n == 0 {
+            self.particles = Rows { start: vec![0], items: vec![] };
+            self.walls = Rows { start: vec![0], items: vec![] };
+            return;
+        }
+        let skin = self.skin;
+        let grid = Grid::new(particles, skin);
+        self.particles = Rows::build(
+            n,
+            |i| grid.neighbours(particles, i, skin, |_| {}),
+            |i, out| {
+                let mut k = 0;
+                grid.neighbours(particles, i, skin, |j| {
+                    out[k] = j;
+                    k += 1;
+                });
+            },
+        );
+        self.walls = Rows::build(
+            n,
+            |i| walls.near(&particles[i].pos, particles[i].radius + skin).count(),
+            |i, out| {
+                for (slot, e) in out
+                    .iter_mut()
+                    .zip(walls.near(&particles[i].pos, particles[i].radius + skin))
+                {
+                    *slot = e;
+                }
+            },
+        );
+    }
+
+    /// Bytes held by the lists (for the memory report).
+    pub fn bytes(&self) -> usize {
+        4 * (self.particles.start.len()
+            + self.particles.items.len()
+            + self.walls.start.len()
+            + self.walls.items.len())
+            + std::mem::size_of::<Vector3<R>>() * self.anchor.len()
+    }
+}
+
+/// A dense grid over the particles' bounding box; particles sorted by cell.
+struct Grid<R: Real> {
+    origin: Vector3<R>,
+    inv_cell: R,
+    dims: [usize; 3],
+    /// Particle indices sorted by cell; cell c holds `sorted[cell_start[c]..cell_start[c+1]]`.
+    sorted: Vec<u32>,
+    cell_start: Vec<u32>,
+}
+
+impl<R: Real> Grid<R> {
+    fn new(particles: &[Particle<R>], skin: R) -> Self {
+        let mut lo = particles[0].pos;
+        let mut hi = particles[0].pos;
+        let mut rmax = R::zero();
+        for p in particles {
+            lo = lo.inf(&p.pos);
+            hi = hi.sup(&p.pos);
+            rmax = rmax.max(p.radius);
+        }
+        // Cells no smaller than the longest reach, and no more cells than a few per particle
+        // (a stray particle far away must not make the grid huge).
+        let mut cell = R::of(2.0) * rmax + skin;
+        let extent = hi - lo;
+        let max_cells = (4 * particles.len()).max(64) as f64;
+        loop {
+            let cells: f64 = (0..3)
+                .map(|k| (extent[k] / cell).to_f64().floor() + 1.0)
+                .product();
+            if cells <= max_cells {
+                break;
+            }
+            cell *= R::of(1.5);
+        }
+        let dims = [0, 1, 2].map(|k| (extent[k] / cell).to_f64().floor() as usize + 1);
+        let inv_cell = R::one() / cell;
+        let cell_of = |p: &Vector3<R>| -> usize {
+            let c = [0, 1, 2].map(|k| {
+                (((p[k] - lo[k]) * inv_cell).to_f64().floor() as usize).min(dims[k] - 1)
+            });
+            (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+        };
+        let total = dims[0] * dims[1] * dims[2];
+        let cells: Vec<u32> = particles.par_iter().map(|p| cell_of(&p.pos) as u32).collect();
+        let mut cell_start = vec![0u32; total + 1];
+        for &c in &cells {
+            cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..total {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let mut fill = cell_start.clone();
+        let mut sorted = vec![0u32; particles.len()];
+        for (i, &c) in cells.iter().enumerate() {
+            sorted[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        Grid {
+            origin: lo,
+            inv_cell,
+            dims,
+            sorted,
+            cell_start,
+        }
+    }
+
+    /// Calls `found(j)` for every particle j != i within reach + skin of i,
+    /// in a fixed order; returns how many.
+    fn neighbours(
+        &self,
+        particles: &[Particle<R>],
+        i: usize,
+        skin: R,
+        mut found: impl FnMut(u32),
+    ) -> usize {
+        let p = &particles[i];
+        let c = [0, 1, 2].map(|k| {
+            (((p.pos[k] - self.origin[k]) * self.inv_cell).to_f64().floor() as i64)
+                .clamp(0, self.dims[k] as i64 - 1)
+        });
+        let mut n = 0;
+        for z in (c[2] - 1).max(0)..=(c[2] + 1).min(self.dims[2] as i64 - 1) {
+            for y in (c[1] - 1).max(0)..=(c[1] + 1).min(self.dims[1] as i64 - 1) {
+                let row = (z as usize * self.dims[1] + y as usize) * self.dims[0];
+                let x0 = (c[0] - 1).max(0) as usize;
+                let x1 = (c[0] + 1).min(self.dims[0] as i64 - 1) as usize;
+                // Cells x0..=x1 of one row are contiguous in the sorted array.
+                let from = self.cell_start[row + x0] as usize;
+                let to = self.cell_start[row + x1 + 1] as usize;
+                for &j in &self.sorted[from..to] {
+                    if j as usize == i {
+                        continue;
+                    }
+                    let q = &particles[j as usize];
+                    let reach = p.radius + q.radius + skin;
+                    if (p.pos - q.pos).norm_squared() < reach * reach {
+                        found(j);
+                        n += 1;
+                    }
+                }
+            }
+        }
+        n
+    }
+}
