@@ -300,8 +300,22 @@ mod tests {
     #[test]
     fn approach_adds_damping_separation_subtracts_it() {
         let g = sphere_sphere(&Vector3::zeros(), 1.0, &Vector3::new(1.9, 0.0, 0.0), 1.0).unwrap();
-        let closing = contact_force(&g, &body(0.0, 1.0), Some(&body(1.9, 0.0)), 0.5, &law(), None);
-        let opening = contact_force(&g, &body(0.0, -1.0), Some(&body(1.9, 0.0)), 0.5, &law(), None);
+        let closing = contact_force(
+            &g,
+            &body(0.0, 1.0),
+            Some(&body(1.9, 0.0)),
+            0.5,
+            &law(),
+            None,
+        );
+        let opening = contact_force(
+            &g,
+            &body(0.0, -1.0),
+            Some(&body(1.9, 0.0)),
+            0.5,
+            &law(),
+            None,
+        );
         assert_relative_eq!(closing.normal_force, 1e3 + 2.0, max_relative = 1e-12);
         assert_relative_eq!(opening.normal_force, 1e3 - 2.0, max_relative = 1e-12);
     }

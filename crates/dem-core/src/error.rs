@@ -15,7 +15,11 @@ pub struct SceneError {
 }
 
 impl SceneError {
-    pub fn new(place: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) -> Self {
+    pub fn new(
+        place: impl Into<String>,
+        problem: impl Into<String>,
+        fix: impl Into<String>,
+    ) -> Self {
         Self {
             file: String::new(),
             place: place.into(),

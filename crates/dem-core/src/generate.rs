@@ -83,7 +83,11 @@ pub fn lattice(
 
 fn random_direction(rng: &mut SplitMix64) -> Vector3<f64> {
     loop {
-        let v = Vector3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        let v = Vector3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
         let n2 = v.norm_squared();
         if n2 > 1e-6 && n2 <= 1.0 {
             return v / n2.sqrt();
@@ -133,7 +137,10 @@ pub fn random(
             for dy in -1..=1 {
                 for dz in -1..=1 {
                     if let Some(list) = grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
-                        if list.iter().any(|&q| (placed[q].0 - p).norm_squared() < cell * cell) {
+                        if list
+                            .iter()
+                            .any(|&q| (placed[q].0 - p).norm_squared() < cell * cell)
+                        {
                             free = false;
                             break 'search;
                         }
@@ -165,7 +172,10 @@ mod tests {
 
     #[test]
     fn lattice_never_overlaps_and_fills_from_the_bottom() {
-        let region = Region { min: [0.0; 3], max: [0.1, 0.1, 1.0] };
+        let region = Region {
+            min: [0.0; 3],
+            max: [0.1, 0.1, 1.0],
+        };
         let g = Vector3::new(0.0, 0.0, -9.81);
         let ps = lattice(500, 0.005, &region, 0.3, 0.0, 4, &g, &[]).unwrap();
         assert!(min_distance(&ps) >= 0.01 - 1e-12);
@@ -176,7 +186,10 @@ mod tests {
 
     #[test]
     fn lattice_reports_how_many_fit() {
-        let region = Region { min: [0.0; 3], max: [0.05, 0.05, 0.05] };
+        let region = Region {
+            min: [0.0; 3],
+            max: [0.05, 0.05, 0.05],
+        };
         let g = Vector3::new(0.0, 0.0, -9.81);
         let n = lattice(10_000, 0.005, &region, 0.1, 0.0, 4, &g, &[]).unwrap_err();
         assert!(n > 0 && n < 10_000);
@@ -184,7 +197,10 @@ mod tests {
 
     #[test]
     fn random_packing_never_overlaps() {
-        let region = Region { min: [0.0; 3], max: [0.1, 0.1, 0.1] };
+        let region = Region {
+            min: [0.0; 3],
+            max: [0.1, 0.1, 0.1],
+        };
         let ps = random(300, 0.005, &region, 9, &[]).unwrap();
         assert_eq!(ps.len(), 300);
         assert!(min_distance(&ps) >= 0.01);

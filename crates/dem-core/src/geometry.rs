@@ -75,11 +75,7 @@ impl<R: Real> WallElement<R> {
                 }
                 let dist = dist2.sqrt();
                 // A centre exactly on the polygon has no direction to go: use the face normal.
-                let n = if dist > R::zero() {
-                    v / dist
-                } else {
-                    *normal
-                };
+                let n = if dist > R::zero() { v / dist } else { *normal };
                 let overlap = r - dist;
                 let geo = ContactGeometry {
                     normal: n,

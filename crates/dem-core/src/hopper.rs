@@ -100,25 +100,37 @@ impl HopperSpec {
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err((field, format!("{v} must be a positive length in m"), format!("give {field} in metres, e.g. the lab hopper's")));
+                return Err((
+                    field,
+                    format!("{v} must be a positive length in m"),
+                    format!("give {field} in metres, e.g. the lab hopper's"),
+                ));
             }
         }
         if !(self.half_angle_deg > 0.0 && self.half_angle_deg <= 90.0) {
             return Err((
                 "half_angle_deg",
                 format!("{} is outside (0, 90]", self.half_angle_deg),
-                "give the half-angle from the vertical in degrees: 30, 60 or 90 (flat floor)".into(),
+                "give the half-angle from the vertical in degrees: 30, 60 or 90 (flat floor)"
+                    .into(),
             ));
         }
         if self.outlet_width >= self.width {
             return Err((
                 "outlet_width",
-                format!("{} is not narrower than the hopper ({})", self.outlet_width, self.width),
+                format!(
+                    "{} is not narrower than the hopper ({})",
+                    self.outlet_width, self.width
+                ),
                 "make the outlet narrower than the width".into(),
             ));
         }
         if !(self.gate_open_time.is_finite() && self.gate_open_time >= 0.0) {
-            return Err(("gate_open_time", format!("{} is not a time", self.gate_open_time), "give the gate opening time in s, after the fill has settled".into()));
+            return Err((
+                "gate_open_time",
+                format!("{} is not a time", self.gate_open_time),
+                "give the gate opening time in s, after the fill has settled".into(),
+            ));
         }
         Ok(())
     }
@@ -155,7 +167,12 @@ impl HopperSpec {
             ),
             polygon(
                 "gate",
-                vec![[left, 0.0, zo], [right, 0.0, zo], [right, d, zo], [left, d, zo]],
+                vec![
+                    [left, 0.0, zo],
+                    [right, 0.0, zo],
+                    [right, d, zo],
+                    [left, d, zo],
+                ],
                 Some(self.gate_open_time),
             ),
         ];

@@ -50,7 +50,11 @@ mod tests {
     fn free_fall_is_exact_for_constant_force() {
         // Velocity Verlet integrates constant acceleration exactly: x = x0 + v0 t + g t^2 / 2.
         let g = Vector3::new(0.0, 0.0, -9.81);
-        let (mut x, mut v, mut w) = (Vector3::zeros(), Vector3::new(1.0, 0.0, 2.0), Vector3::zeros());
+        let (mut x, mut v, mut w) = (
+            Vector3::zeros(),
+            Vector3::new(1.0, 0.0, 2.0),
+            Vector3::zeros(),
+        );
         let mut q = UnitQuaternion::identity();
         let dt = 1e-3;
         for _ in 0..1000 {

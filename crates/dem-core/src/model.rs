@@ -8,7 +8,9 @@ use crate::error::SceneError;
 use crate::generate;
 use crate::geometry::{polygon_normal, WallElement};
 use crate::material::{contact_time, MaterialTable, PairStiffness, Stiffness};
-use crate::scene::{ContactModel, Limits, Output, ParticleSource, Scene, Shape, Sink, Vec3, WallShape};
+use crate::scene::{
+    ContactModel, Limits, Output, ParticleSource, Scene, Shape, Sink, Vec3, WallShape,
+};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
@@ -64,8 +66,12 @@ impl Model {
     pub fn load(path: &Path) -> Result<Model, SceneError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| {
-            SceneError::new("the file", format!("cannot be read: {e}"), "check the path and permissions")
-                .in_file(&file)
+            SceneError::new(
+                "the file",
+                format!("cannot be read: {e}"),
+                "check the path and permissions",
+            )
+            .in_file(&file)
         })?;
         Self::parse(&text, &file)
     }
@@ -109,50 +115,122 @@ fn positive(place: &str, v: f64, what: &str) -> Result<(), SceneError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(SceneError::new(place, format!("{v} must be positive"), what))
+        Err(SceneError::new(
+            place,
+            format!("{v} must be positive"),
+            what,
+        ))
     }
 }
 
 fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
-    positive("time_step", scene.time_step, "give the time step in s, e.g. 1e-5")?;
+    positive(
+        "time_step",
+        scene.time_step,
+        "give the time step in s, e.g. 1e-5",
+    )?;
     positive("end_time", scene.end_time, "give the simulated time in s")?;
-    positive("output.interval", scene.output.interval, "give the output interval in s, e.g. 0.01")?;
+    positive(
+        "output.interval",
+        scene.output.interval,
+        "give the output interval in s, e.g. 0.01",
+    )?;
     if let Some(t) = scene.output.trace_interval {
-        positive("output.trace_interval", t, "give the trace interval in s, or leave it out")?;
+        positive(
+            "output.trace_interval",
+            t,
+            "give the trace interval in s, or leave it out",
+        )?;
     }
     if !finite3(&scene.gravity) {
-        return Err(SceneError::new("gravity", "has a non-finite component", "give gravity in m/s^2, e.g. (0, 0, -9.81)"));
+        return Err(SceneError::new(
+            "gravity",
+            "has a non-finite component",
+            "give gravity in m/s^2, e.g. (0, 0, -9.81)",
+        ));
     }
-    positive("limits.max_overlap", scene.limits.max_overlap, "give the largest overlap as a fraction of the radius, e.g. 0.1")?;
-    positive("limits.max_energy_growth", scene.limits.max_energy_growth, "give a fraction, e.g. 0.05")?;
-    if let TangentialModel::CundallStrack { stiffness_ratio, damping_ratio } = scene.contact.tangential {
-        positive("contact.tangential.stiffness_ratio", stiffness_ratio, "K_t / K_n, e.g. 1.0 as in LIGGGHTS hooke, or 2/7")?;
+    positive(
+        "limits.max_overlap",
+        scene.limits.max_overlap,
+        "give the largest overlap as a fraction of the radius, e.g. 0.1",
+    )?;
+    positive(
+        "limits.max_energy_growth",
+        scene.limits.max_energy_growth,
+        "give a fraction, e.g. 0.05",
+    )?;
+    if let TangentialModel::CundallStrack {
+        stiffness_ratio,
+        damping_ratio,
+    } = scene.contact.tangential
+    {
+        positive(
+            "contact.tangential.stiffness_ratio",
+            stiffness_ratio,
+            "K_t / K_n, e.g. 1.0 as in LIGGGHTS hooke, or 2/7",
+        )?;
         if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
-            return Err(SceneError::new("contact.tangential.damping_ratio", format!("{damping_ratio} must be zero or positive"), "C_t / C_n, e.g. 1.0"));
+            return Err(SceneError::new(
+                "contact.tangential.damping_ratio",
+                format!("{damping_ratio} must be zero or positive"),
+                "C_t / C_n, e.g. 1.0",
+            ));
         }
     }
 
     // Materials.
     if scene.materials.is_empty() {
-        return Err(SceneError::new("materials", "no material is given", "add at least one Material(...)"));
+        return Err(SceneError::new(
+            "materials",
+            "no material is given",
+            "add at least one Material(...)",
+        ));
     }
     for (i, m) in scene.materials.iter().enumerate() {
         let at = |field: &str| format!("materials[{i}] ('{}').{field}", m.name);
-        positive(&at("density"), m.density, "give the density in kg/m^3, e.g. 1600")?;
+        positive(
+            &at("density"),
+            m.density,
+            "give the density in kg/m^3, e.g. 1600",
+        )?;
         if !(m.restitution > 0.0 && m.restitution <= 1.0) {
-            return Err(SceneError::new(at("restitution"), format!("{} is outside (0, 1]", m.restitution), "give a coefficient of restitution between 0 (exclusive) and 1, e.g. 0.4"));
+            return Err(SceneError::new(
+                at("restitution"),
+                format!("{} is outside (0, 1]", m.restitution),
+                "give a coefficient of restitution between 0 (exclusive) and 1, e.g. 0.4",
+            ));
         }
-        for (field, v) in [("friction", m.friction), ("wall_friction", m.wall_friction), ("rolling_friction", m.rolling_friction)] {
+        for (field, v) in [
+            ("friction", m.friction),
+            ("wall_friction", m.wall_friction),
+            ("rolling_friction", m.rolling_friction),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(SceneError::new(at(field), format!("{v} must be zero or positive"), "give a friction coefficient, e.g. 0.3"));
+                return Err(SceneError::new(
+                    at(field),
+                    format!("{v} must be zero or positive"),
+                    "give a friction coefficient, e.g. 0.3",
+                ));
             }
         }
         match m.stiffness {
-            Stiffness::Normal(k) => positive(&at("stiffness"), k, "give Normal(K_n) in N/m, e.g. Normal(3.2e5)")?,
-            Stiffness::ContactTime(t) => positive(&at("stiffness"), t, "give ContactTime(t_c) in s, e.g. ContactTime(1e-4)")?,
+            Stiffness::Normal(k) => positive(
+                &at("stiffness"),
+                k,
+                "give Normal(K_n) in N/m, e.g. Normal(3.2e5)",
+            )?,
+            Stiffness::ContactTime(t) => positive(
+                &at("stiffness"),
+                t,
+                "give ContactTime(t_c) in s, e.g. ContactTime(1e-4)",
+            )?,
         }
         if scene.materials[..i].iter().any(|o| o.name == m.name) {
-            return Err(SceneError::new(at("name"), "is used twice", "give each material its own name"));
+            return Err(SceneError::new(
+                at("name"),
+                "is used twice",
+                "give each material its own name",
+            ));
         }
     }
     let materials = MaterialTable::new(scene.materials.clone())
@@ -164,10 +242,16 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
     let mut sources: Vec<(String, ParticleSource)> = Vec::new();
     let mut gate_open_time = None;
     if let Some(h) = &scene.hopper {
-        h.check().map_err(|(field, problem, fix)| SceneError::new(format!("hopper.{field}"), problem, fix))?;
+        h.check().map_err(|(field, problem, fix)| {
+            SceneError::new(format!("hopper.{field}"), problem, fix)
+        })?;
         let g = Vector3::from(scene.gravity);
         if g.norm() == 0.0 || g.x != 0.0 || g.y != 0.0 || g.z > 0.0 {
-            return Err(SceneError::new("gravity", "the hopper is built with z up, but gravity is not along -z", "give gravity as (0, 0, -9.81)"));
+            return Err(SceneError::new(
+                "gravity",
+                "the hopper is built with z up, but gravity is not along -z",
+                "give gravity as (0, 0, -9.81)",
+            ));
         }
         let parts = h.build();
         wall_specs.extend(parts.walls.into_iter().map(|w| ("hopper".to_string(), w)));
@@ -175,7 +259,13 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
         sources.push(("hopper.fill".into(), parts.fill));
         gate_open_time = Some(h.gate_open_time);
     }
-    wall_specs.extend(scene.walls.iter().enumerate().map(|(i, w)| (format!("walls[{i}]"), w.clone())));
+    wall_specs.extend(
+        scene
+            .walls
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (format!("walls[{i}]"), w.clone())),
+    );
     let mut walls = Vec::new();
     for (place, w) in &wall_specs {
         walls.push(build_wall(place, w)?);
@@ -183,21 +273,44 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
     for (i, s) in sinks.iter().enumerate() {
         let n = Vector3::from(s.normal);
         if !finite3(&s.point) || !(n.norm() > 0.0) || !n.norm().is_finite() {
-            return Err(SceneError::new(format!("sinks[{i}]"), "needs a finite point and a non-zero normal", "e.g. Sink(point: (0, 0, 0.27), normal: (0, 0, 1))"));
+            return Err(SceneError::new(
+                format!("sinks[{i}]"),
+                "needs a finite point and a non-zero normal",
+                "e.g. Sink(point: (0, 0, 0.27), normal: (0, 0, 1))",
+            ));
         }
     }
     let sinks = sinks
         .into_iter()
-        .map(|s| Sink { point: s.point, normal: Vector3::from(s.normal).normalize().into() })
+        .map(|s| Sink {
+            point: s.point,
+            normal: Vector3::from(s.normal).normalize().into(),
+        })
         .collect();
-    let elements: Vec<WallElement<f64>> = walls.iter().flat_map(|w| w.elements.iter().cloned()).collect();
+    let elements: Vec<WallElement<f64>> = walls
+        .iter()
+        .flat_map(|w| w.elements.iter().cloned())
+        .collect();
 
     // Particles.
-    sources.extend(scene.particles.iter().enumerate().map(|(i, p)| (format!("particles[{i}]"), p.clone())));
+    sources.extend(
+        scene
+            .particles
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (format!("particles[{i}]"), p.clone())),
+    );
     let gravity = Vector3::from(scene.gravity);
     let mut particles = Vec::new();
     for (place, source) in &sources {
-        add_particles(place, source, &materials, &gravity, &elements, &mut particles)?;
+        add_particles(
+            place,
+            source,
+            &materials,
+            &gravity,
+            &elements,
+            &mut particles,
+        )?;
     }
     check_no_overlaps(&particles, &sources_places(&sources), &walls)?;
     check_time_step(scene.time_step, &materials, &particles, &scene.contact)?;
@@ -224,30 +337,56 @@ fn sources_places(sources: &[(String, ParticleSource)]) -> Vec<String> {
 }
 
 fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneError> {
-    let name = if w.name.is_empty() { place.to_string() } else { format!("{place} '{}'", w.name) };
+    let name = if w.name.is_empty() {
+        place.to_string()
+    } else {
+        format!("{place} '{}'", w.name)
+    };
     if let Some(t) = w.removed_at {
         if !(t.is_finite() && t >= 0.0) {
-            return Err(SceneError::new(format!("{name}.removed_at"), format!("{t} is not a time"), "give the time in s at which the wall is taken away"));
+            return Err(SceneError::new(
+                format!("{name}.removed_at"),
+                format!("{t} is not a time"),
+                "give the time in s at which the wall is taken away",
+            ));
         }
     }
-    let vecs = |vs: &[Vec3]| -> Vec<Vector3<f64>> { vs.iter().map(|v| Vector3::from(*v)).collect() };
+    let vecs =
+        |vs: &[Vec3]| -> Vec<Vector3<f64>> { vs.iter().map(|v| Vector3::from(*v)).collect() };
     let (elements, is_mesh) = match &w.shape {
         WallShape::Plane { point, normal } => {
             let n = Vector3::from(*normal);
             if !finite3(point) || !(n.norm() > 0.0 && n.norm().is_finite()) {
-                return Err(SceneError::new(format!("{name}.shape"), "a plane needs a finite point and a non-zero normal", "e.g. Plane(point: (0, 0, 0), normal: (0, 0, 1))"));
+                return Err(SceneError::new(
+                    format!("{name}.shape"),
+                    "a plane needs a finite point and a non-zero normal",
+                    "e.g. Plane(point: (0, 0, 0), normal: (0, 0, 1))",
+                ));
             }
-            (vec![WallElement::Plane { point: Vector3::from(*point), normal: n.normalize() }], false)
+            (
+                vec![WallElement::Plane {
+                    point: Vector3::from(*point),
+                    normal: n.normalize(),
+                }],
+                false,
+            )
         }
         WallShape::Polygon { vertices } => {
             let vs = vecs(vertices);
             check_polygon(&format!("{name}.shape.vertices"), &vs)?;
             (vec![WallElement::polygon(vs).expect("checked")], false)
         }
-        WallShape::Mesh { vertices, triangles } => {
+        WallShape::Mesh {
+            vertices,
+            triangles,
+        } => {
             let vs = vecs(vertices);
             if triangles.is_empty() {
-                return Err(SceneError::new(format!("{name}.shape.triangles"), "the mesh has no triangles", "list triangles as index triples, e.g. [(0, 1, 2)]"));
+                return Err(SceneError::new(
+                    format!("{name}.shape.triangles"),
+                    "the mesh has no triangles",
+                    "list triangles as index triples, e.g. [(0, 1, 2)]",
+                ));
             }
             let mut elements = Vec::with_capacity(triangles.len());
             for (t, tri) in triangles.iter().enumerate() {
@@ -255,7 +394,14 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
                 let mut corners = Vec::with_capacity(3);
                 for &k in tri {
                     let v = vs.get(k as usize).ok_or_else(|| {
-                        SceneError::new(&at, format!("vertex index {k} is out of range (the mesh has {} vertices)", vs.len()), "index vertices from 0")
+                        SceneError::new(
+                            &at,
+                            format!(
+                                "vertex index {k} is out of range (the mesh has {} vertices)",
+                                vs.len()
+                            ),
+                            "index vertices from 0",
+                        )
                     })?;
                     corners.push(*v);
                 }
@@ -265,25 +411,48 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
             (elements, true)
         }
     };
-    Ok(ModelWall { name, elements, is_mesh, removed_at: w.removed_at })
+    Ok(ModelWall {
+        name,
+        elements,
+        is_mesh,
+        removed_at: w.removed_at,
+    })
 }
 
 /// A polygon must be finite, planar and convex, with at least 3 vertices.
 fn check_polygon(place: &str, vs: &[Vector3<f64>]) -> Result<(), SceneError> {
     if vs.len() < 3 || vs.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(SceneError::new(place, "a polygon needs at least 3 finite vertices", "list the corners in order"));
+        return Err(SceneError::new(
+            place,
+            "a polygon needs at least 3 finite vertices",
+            "list the corners in order",
+        ));
     }
-    let n = polygon_normal(vs).ok_or_else(|| SceneError::new(place, "the vertices span no area (they lie on a line or coincide)", "give corners that enclose an area"))?;
+    let n = polygon_normal(vs).ok_or_else(|| {
+        SceneError::new(
+            place,
+            "the vertices span no area (they lie on a line or coincide)",
+            "give corners that enclose an area",
+        )
+    })?;
     let scale = vs.iter().map(|v| (v - vs[0]).norm()).fold(0.0, f64::max);
     for (k, v) in vs.iter().enumerate() {
         if ((v - vs[0]).dot(&n)).abs() > 1e-9 * scale.max(1.0) {
-            return Err(SceneError::new(format!("{place}[{k}]"), "is off the plane of the other vertices", "a polygon wall must be flat: split it into triangles (a Mesh) if it is not"));
+            return Err(SceneError::new(
+                format!("{place}[{k}]"),
+                "is off the plane of the other vertices",
+                "a polygon wall must be flat: split it into triangles (a Mesh) if it is not",
+            ));
         }
     }
     for i in 0..vs.len() {
         let (a, b, c) = (vs[i], vs[(i + 1) % vs.len()], vs[(i + 2) % vs.len()]);
         if (b - a).cross(&(c - b)).dot(&n) < -1e-12 * scale * scale {
-            return Err(SceneError::new(format!("{place}[{}]", (i + 1) % vs.len()), "the polygon is not convex here", "list the corners of a convex polygon in order, or use a Mesh"));
+            return Err(SceneError::new(
+                format!("{place}[{}]", (i + 1) % vs.len()),
+                "the polygon is not convex here",
+                "list the corners of a convex polygon in order, or use a Mesh",
+            ));
         }
     }
     Ok(())
@@ -291,14 +460,26 @@ fn check_polygon(place: &str, vs: &[Vector3<f64>]) -> Result<(), SceneError> {
 
 fn check_shape(place: &str, shape: &Shape) -> Result<(), SceneError> {
     match shape {
-        Shape::Sphere { radius } => positive(&format!("{place}.shape.radius"), *radius, "give the sphere radius in m, e.g. 0.004"),
+        Shape::Sphere { radius } => positive(
+            &format!("{place}.shape.radius"),
+            *radius,
+            "give the sphere radius in m, e.g. 0.004",
+        ),
     }
 }
 
 fn material_index(place: &str, name: &str, materials: &MaterialTable) -> Result<usize, SceneError> {
     materials.index_of(name).ok_or_else(|| {
-        let known: Vec<&str> = materials.materials.iter().map(|m| m.name.as_str()).collect();
-        SceneError::new(format!("{place}.material"), format!("'{name}' is not a material of this scene"), format!("use one of: {}", known.join(", ")))
+        let known: Vec<&str> = materials
+            .materials
+            .iter()
+            .map(|m| m.name.as_str())
+            .collect();
+        SceneError::new(
+            format!("{place}.material"),
+            format!("'{name}' is not a material of this scene"),
+            format!("use one of: {}", known.join(", ")),
+        )
     })
 }
 
@@ -310,7 +491,12 @@ fn add_particles(
     walls: &[WallElement<f64>],
     out: &mut Vec<ParticleInit>,
 ) -> Result<(), SceneError> {
-    let mut push = |shape: Shape, material: usize, p: Vector3<f64>, v: Vector3<f64>, w: Vector3<f64>, q: UnitQuaternion<f64>| {
+    let mut push = |shape: Shape,
+                    material: usize,
+                    p: Vector3<f64>,
+                    v: Vector3<f64>,
+                    w: Vector3<f64>,
+                    q: UnitQuaternion<f64>| {
         let mass = materials.materials[material].density * shape.volume();
         out.push(ParticleInit {
             id: out.len() as u32,
@@ -325,39 +511,113 @@ fn add_particles(
         });
     };
     match source {
-        ParticleSource::Particle { shape, material, position, velocity, angular_velocity, orientation } => {
+        ParticleSource::Particle {
+            shape,
+            material,
+            position,
+            velocity,
+            angular_velocity,
+            orientation,
+        } => {
             check_shape(place, shape)?;
             let m = material_index(place, material, materials)?;
-            for (field, v) in [("position", position), ("velocity", velocity), ("angular_velocity", angular_velocity)] {
+            for (field, v) in [
+                ("position", position),
+                ("velocity", velocity),
+                ("angular_velocity", angular_velocity),
+            ] {
                 if !finite3(v) {
-                    return Err(SceneError::new(format!("{place}.{field}"), "has a non-finite component", "give three finite numbers"));
+                    return Err(SceneError::new(
+                        format!("{place}.{field}"),
+                        "has a non-finite component",
+                        "give three finite numbers",
+                    ));
                 }
             }
-            let q = Quaternion::new(orientation[0], orientation[1], orientation[2], orientation[3]);
+            let q = Quaternion::new(
+                orientation[0],
+                orientation[1],
+                orientation[2],
+                orientation[3],
+            );
             if !(q.norm() > 0.0 && q.norm().is_finite()) {
-                return Err(SceneError::new(format!("{place}.orientation"), "is not a rotation", "give a unit quaternion (w, x, y, z), e.g. (1, 0, 0, 0)"));
+                return Err(SceneError::new(
+                    format!("{place}.orientation"),
+                    "is not a rotation",
+                    "give a unit quaternion (w, x, y, z), e.g. (1, 0, 0, 0)",
+                ));
             }
-            push(*shape, m, Vector3::from(*position), Vector3::from(*velocity), Vector3::from(*angular_velocity), UnitQuaternion::new_normalize(q));
+            push(
+                *shape,
+                m,
+                Vector3::from(*position),
+                Vector3::from(*velocity),
+                Vector3::from(*angular_velocity),
+                UnitQuaternion::new_normalize(q),
+            );
         }
-        ParticleSource::Lattice { count, shape, material, region, gap, random_speed, seed } => {
+        ParticleSource::Lattice {
+            count,
+            shape,
+            material,
+            region,
+            gap,
+            random_speed,
+            seed,
+        } => {
             check_shape(place, shape)?;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
             if !(gap.is_finite() && *gap >= 0.0) {
-                return Err(SceneError::new(format!("{place}.gap"), format!("{gap} must be zero or positive"), "give the gap as a fraction of the diameter, e.g. 0.1"));
+                return Err(SceneError::new(
+                    format!("{place}.gap"),
+                    format!("{gap} must be zero or positive"),
+                    "give the gap as a fraction of the diameter, e.g. 0.1",
+                ));
             }
             if !(random_speed.is_finite() && *random_speed >= 0.0) {
-                return Err(SceneError::new(format!("{place}.random_speed"), format!("{random_speed} must be zero or positive"), "give a speed in m/s, e.g. 0.1"));
+                return Err(SceneError::new(
+                    format!("{place}.random_speed"),
+                    format!("{random_speed} must be zero or positive"),
+                    "give a speed in m/s, e.g. 0.1",
+                ));
             }
             let r = shape.bounding_radius();
-            let placed = generate::lattice(*count, r, region, *gap, *random_speed, *seed, gravity, walls).map_err(|n| {
-                SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles fit in the region at this spacing"), "enlarge the region, lower the count or the gap")
+            let placed = generate::lattice(
+                *count,
+                r,
+                region,
+                *gap,
+                *random_speed,
+                *seed,
+                gravity,
+                walls,
+            )
+            .map_err(|n| {
+                SceneError::new(
+                    format!("{place}.count"),
+                    format!("only {n} of {count} particles fit in the region at this spacing"),
+                    "enlarge the region, lower the count or the gap",
+                )
             })?;
             for (p, v) in placed {
-                push(*shape, m, p, v, Vector3::zeros(), UnitQuaternion::identity());
+                push(
+                    *shape,
+                    m,
+                    p,
+                    v,
+                    Vector3::zeros(),
+                    UnitQuaternion::identity(),
+                );
             }
         }
-        ParticleSource::Random { count, shape, material, region, seed } => {
+        ParticleSource::Random {
+            count,
+            shape,
+            material,
+            region,
+            seed,
+        } => {
             check_shape(place, shape)?;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
@@ -366,7 +626,14 @@ fn add_particles(
                 SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
             })?;
             for (p, v) in placed {
-                push(*shape, m, p, v, Vector3::zeros(), UnitQuaternion::identity());
+                push(
+                    *shape,
+                    m,
+                    p,
+                    v,
+                    Vector3::zeros(),
+                    UnitQuaternion::identity(),
+                );
             }
         }
     }
@@ -374,21 +641,46 @@ fn add_particles(
 }
 
 fn check_region(place: &str, region: &crate::scene::Region) -> Result<(), SceneError> {
-    if !finite3(&region.min) || !finite3(&region.max) || (0..3).any(|k| region.max[k] <= region.min[k]) {
-        return Err(SceneError::new(format!("{place}.region"), "min must be below max on every axis", "e.g. Region(min: (0, 0, 0), max: (0.1, 0.1, 0.2))"));
+    if !finite3(&region.min)
+        || !finite3(&region.max)
+        || (0..3).any(|k| region.max[k] <= region.min[k])
+    {
+        return Err(SceneError::new(
+            format!("{place}.region"),
+            "min must be below max on every axis",
+            "e.g. Region(min: (0, 0, 0), max: (0.1, 0.1, 0.2))",
+        ));
     }
     Ok(())
 }
 
+/// Overlap accepted at the start, as a fraction of the radius: resting
+/// contacts (a bed saved settled) are fine, anything larger is a mistake.
+pub const START_OVERLAP_TOLERANCE: f64 = 1e-3;
+
 /// Particles must start apart and inside the walls.
-fn check_no_overlaps(particles: &[ParticleInit], _places: &[String], walls: &[ModelWall]) -> Result<(), SceneError> {
-    let rmax = particles.iter().map(|p| p.shape.bounding_radius()).fold(0.0, f64::max);
+fn check_no_overlaps(
+    particles: &[ParticleInit],
+    _places: &[String],
+    walls: &[ModelWall],
+) -> Result<(), SceneError> {
+    let rmax = particles
+        .iter()
+        .map(|p| p.shape.bounding_radius())
+        .fold(0.0, f64::max);
     if particles.is_empty() {
         return Ok(());
     }
     let cell = 2.0 * rmax;
-    let key = |p: &Vector3<f64>| [(p.x / cell).floor() as i64, (p.y / cell).floor() as i64, (p.z / cell).floor() as i64];
-    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> = std::collections::HashMap::new();
+    let key = |p: &Vector3<f64>| {
+        [
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        ]
+    };
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> =
+        std::collections::HashMap::new();
     for (i, p) in particles.iter().enumerate() {
         grid.entry(key(&p.position)).or_default().push(i);
     }
@@ -403,10 +695,20 @@ fn check_no_overlaps(particles: &[ParticleInit], _places: &[String], walls: &[Mo
                 let q = &particles[j];
                 let reach = p.shape.bounding_radius() + q.shape.bounding_radius();
                 let dist = (p.position - q.position).norm();
-                if dist < reach {
+                let tolerance = START_OVERLAP_TOLERANCE
+                    * p.shape.bounding_radius().min(q.shape.bounding_radius());
+                if dist < reach - tolerance {
                     return Err(SceneError::new(
-                        format!("particles {i} and {j} (in the order listed, generated ones included)"),
-                        format!("start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})", reach - dist, p.position.x, p.position.y, p.position.z),
+                        format!(
+                            "particles {i} and {j} (in the order listed, generated ones included)"
+                        ),
+                        format!(
+                            "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
+                            reach - dist,
+                            p.position.x,
+                            p.position.y,
+                            p.position.z
+                        ),
                         "move them apart: particles must not touch at the start",
                     ));
                 }
@@ -418,11 +720,18 @@ fn check_no_overlaps(particles: &[ParticleInit], _places: &[String], walls: &[Mo
         for w in walls.iter().filter(|w| w.removed_at != Some(0.0)) {
             for e in &w.elements {
                 let d = e.distance(&p.position);
-                if d < r {
-                    let what = if d < 0.0 { "starts outside" } else { "starts overlapping" };
+                if d < r * (1.0 - START_OVERLAP_TOLERANCE) {
+                    let what = if d < 0.0 {
+                        "starts outside"
+                    } else {
+                        "starts overlapping"
+                    };
                     return Err(SceneError::new(
                         format!("particle {i} (in the order listed, generated ones included)"),
-                        format!("{what} wall {} at ({:.4}, {:.4}, {:.4})", w.name, p.position.x, p.position.y, p.position.z),
+                        format!(
+                            "{what} wall {} at ({:.4}, {:.4}, {:.4})",
+                            w.name, p.position.x, p.position.y, p.position.z
+                        ),
                         "move the particle inside the walls, clear of them by its radius",
                     ));
                 }
@@ -433,9 +742,20 @@ fn check_no_overlaps(particles: &[ParticleInit], _places: &[String], walls: &[Mo
 }
 
 /// The step must resolve the shortest binary contact of the scene.
-fn check_time_step(dt: f64, materials: &MaterialTable, particles: &[ParticleInit], _contact: &ContactModel) -> Result<(), SceneError> {
+fn check_time_step(
+    dt: f64,
+    materials: &MaterialTable,
+    particles: &[ParticleInit],
+    _contact: &ContactModel,
+) -> Result<(), SceneError> {
     let lightest: Vec<Option<f64>> = (0..materials.len())
-        .map(|m| particles.iter().filter(|p| p.material == m).map(|p| p.mass).reduce(f64::min))
+        .map(|m| {
+            particles
+                .iter()
+                .filter(|p| p.material == m)
+                .map(|p| p.mass)
+                .reduce(f64::min)
+        })
         .collect();
     let mut worst: Option<(f64, String)> = None;
     let mut consider = |tc: f64, what: String| {
@@ -447,7 +767,10 @@ fn check_time_step(dt: f64, materials: &MaterialTable, particles: &[ParticleInit
         let Some(ma) = lightest[a] else { continue };
         let e = materials.materials[a].restitution;
         let wall = materials.wall(a);
-        consider(contact_time(wall.normal_stiffness(ma), ma, e), format!("'{}' on a wall", materials.materials[a].name));
+        consider(
+            contact_time(wall.normal_stiffness(ma), ma, e),
+            format!("'{}' on a wall", materials.materials[a].name),
+        );
         for b in a..materials.len() {
             let Some(mb) = lightest[b] else { continue };
             let pair = materials.pair(a, b);
@@ -455,9 +778,17 @@ fn check_time_step(dt: f64, materials: &MaterialTable, particles: &[ParticleInit
             let e_pair = 0.5 * (e + materials.materials[b].restitution);
             let tc = match pair.stiffness {
                 PairStiffness::Fixed(k) => contact_time(k, m_eff, e_pair),
-                PairStiffness::PerEffectiveMass(_) => contact_time(pair.normal_stiffness(m_eff), m_eff, e_pair),
+                PairStiffness::PerEffectiveMass(_) => {
+                    contact_time(pair.normal_stiffness(m_eff), m_eff, e_pair)
+                }
             };
-            consider(tc, format!("'{}' on '{}'", materials.materials[a].name, materials.materials[b].name));
+            consider(
+                tc,
+                format!(
+                    "'{}' on '{}'",
+                    materials.materials[a].name, materials.materials[b].name
+                ),
+            );
         }
     }
     if let Some((tc, what)) = worst {

@@ -75,7 +75,9 @@ impl<R: Real> Laws<R> {
         Self {
             materials: n,
             pairs,
-            walls: (0..n).map(|a| PairLaw::new(table.wall(a), rolling)).collect(),
+            walls: (0..n)
+                .map(|a| PairLaw::new(table.wall(a), rolling))
+                .collect(),
             tangential,
             dt: R::of(dt),
             gravity,
@@ -176,7 +178,10 @@ pub fn gather<R: Real>(
     let mut new: Springs<R> = Vec::with_capacity(if springs.is_some() { old.len() + 2 } else { 0 });
     let spring_for = |key: SpringKey, new: &mut Springs<R>| -> Option<usize> {
         springs.as_ref()?;
-        let xi = old.iter().find(|(k, _)| *k == key).map_or(Vector3::zeros(), |s| s.1);
+        let xi = old
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or(Vector3::zeros(), |s| s.1);
         new.push((key, xi));
         Some(new.len() - 1)
     };
@@ -227,7 +232,14 @@ pub fn gather<R: Real>(
         let pair = &laws.walls[me.material as usize];
         let law = laws.resolve(pair, me.mass);
         let slot = spring_for(WALL_KEY | t.element as u64, &mut new);
-        let f = contact_force(&t.geo, &body, None, me.mass, &law, slot.map(|s| &mut new[s].1));
+        let f = contact_force(
+            &t.geo,
+            &body,
+            None,
+            me.mass,
+            &law,
+            slot.map(|s| &mut new[s].1),
+        );
         force += f.force_on_a;
         torque += f.torque_on_a;
         contacts += 1;

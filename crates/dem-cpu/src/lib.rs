@@ -80,7 +80,7 @@ pub struct StageTimes {
 pub struct CpuBackend<R: Real = f64> {
     model: Model,
     options: CpuOptions,
-    pool: rayon::ThreadPool,
+    pool: std::sync::Arc<rayon::ThreadPool>,
     laws: Laws<R>,
     walls: Walls<R>,
     particles: Vec<Particle<R>>,
@@ -103,9 +103,22 @@ impl<R: Real> CpuBackend<R> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
             .build()
-            .map_err(|e| SceneError::new("--threads", format!("cannot start the thread pool: {e}"), "use fewer threads"))?;
+            .map(std::sync::Arc::new)
+            .map_err(|e| {
+                SceneError::new(
+                    "--threads",
+                    format!("cannot start the thread pool: {e}"),
+                    "use fewer threads",
+                )
+            })?;
         let gravity = vec_of(model.gravity.into());
-        let laws = Laws::new(&model.materials, model.contact.tangential, model.contact.rolling_resistance, model.time_step, gravity);
+        let laws = Laws::new(
+            &model.materials,
+            model.contact.tangential,
+            model.contact.rolling_resistance,
+            model.time_step,
+            gravity,
+        );
         let skin = R::of(options.skin * 2.0 * model.max_radius());
         let mut backend = Self {
             model: model.clone(),
@@ -153,13 +166,18 @@ impl<R: Real> CpuBackend<R> {
         n * (std::mem::size_of::<Particle<R>>() + 2 * std::mem::size_of::<Vector3<R>>())
             + self.lists.bytes()
             + self.springs.as_ref().map_or(0, |s| {
-                s.iter().map(|v| 24 + v.capacity() * std::mem::size_of::<(u64, Vector3<R>)>()).sum()
+                s.iter()
+                    .map(|v| 24 + v.capacity() * std::mem::size_of::<(u64, Vector3<R>)>())
+                    .sum()
             })
     }
 
     fn mechanical_energy(&self) -> f64 {
         // Sequential sum: the same bits for any thread count.
-        self.particles.iter().map(|p| p.kinetic_energy() + self.potential_energy(p)).sum()
+        self.particles
+            .iter()
+            .map(|p| p.kinetic_energy() + self.potential_energy(p))
+            .sum()
     }
 
     fn potential_energy(&self, p: &Particle<R>) -> f64 {
@@ -181,19 +199,30 @@ impl<R: Real> CpuBackend<R> {
         });
         self.compute_forces();
         let g = self.model.gravity.norm();
-        let heights: Vec<f64> = self.particles.iter().map(|p| self.potential_energy(p) / p.mass.to_f64()).collect();
-        let span = heights.iter().cloned().fold(f64::NEG_INFINITY, f64::max) - heights.iter().cloned().fold(f64::INFINITY, f64::min);
+        let heights: Vec<f64> = self
+            .particles
+            .iter()
+            .map(|p| self.potential_energy(p) / p.mass.to_f64())
+            .collect();
+        let span = heights.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            - heights.iter().cloned().fold(f64::INFINITY, f64::min);
         let kinetic: f64 = self.particles.iter().map(|p| p.kinetic_energy()).sum();
         let mass = self.model.total_mass();
-        self.energy_scale = kinetic + mass * (span.max(0.0) + g * 4.0 * self.model.max_radius()) + 1e-300;
+        self.energy_scale =
+            kinetic + mass * (span.max(0.0) + g * 4.0 * self.model.max_radius()) + 1e-300;
         self.energy_ceiling = self.mechanical_energy();
     }
 
     fn compute_forces(&mut self) {
         let time = self.time();
-        let (particles, lists, walls, laws) = (&self.particles, &self.lists, &self.walls, &self.laws);
+        let (particles, lists, walls, laws) =
+            (&self.particles, &self.lists, &self.walls, &self.laws);
         let outputs = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
-        let run = |touches: &mut Vec<WallTouch<R>>, i: usize, f: &mut Vector3<R>, t: &mut Vector3<R>, springs: Option<&mut Springs<R>>| {
+        let run = |touches: &mut Vec<WallTouch<R>>,
+                   i: usize,
+                   f: &mut Vector3<R>,
+                   t: &mut Vector3<R>,
+                   springs: Option<&mut Springs<R>>| {
             let g = gather(i, particles, lists, walls, laws, time, springs, touches);
             *f = g.force;
             *t = g.torque;
@@ -205,7 +234,9 @@ impl<R: Real> CpuBackend<R> {
             Some(springs) => outputs
                 .zip(springs.par_iter_mut())
                 .enumerate()
-                .map_init(Vec::new, |touches, (i, ((f, t), s))| run(touches, i, f, t, Some(s)))
+                .map_init(Vec::new, |touches, (i, ((f, t), s))| {
+                    run(touches, i, f, t, Some(s))
+                })
                 .reduce(none, combine),
             None => outputs
                 .enumerate()
@@ -220,9 +251,20 @@ impl<R: Real> CpuBackend<R> {
         let half_dt = R::of(0.5 * self.model.time_step);
         let (force, torque) = (&self.force, &self.torque);
         self.pool.install(|| {
-            self.particles.par_iter_mut().zip(force.par_iter().zip(torque.par_iter())).for_each(|(p, (f, t))| {
-                half_kick(&mut p.vel, &mut p.omega, f, t, R::one() / p.mass, R::one() / p.inertia, half_dt);
-            })
+            self.particles
+                .par_iter_mut()
+                .zip(force.par_iter().zip(torque.par_iter()))
+                .for_each(|(p, (f, t))| {
+                    half_kick(
+                        &mut p.vel,
+                        &mut p.omega,
+                        f,
+                        t,
+                        R::one() / p.mass,
+                        R::one() / p.inertia,
+                        half_dt,
+                    );
+                })
         });
     }
 
@@ -234,7 +276,12 @@ impl<R: Real> CpuBackend<R> {
                 .par_iter_mut()
                 .filter_map(|p| {
                     drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt);
-                    let finite = p.pos.iter().chain(p.vel.iter()).chain(p.omega.iter()).all(|c| c.is_finite());
+                    let finite = p
+                        .pos
+                        .iter()
+                        .chain(p.vel.iter())
+                        .chain(p.omega.iter())
+                        .all(|c| c.is_finite());
                     (!finite).then_some(p.id)
                 })
                 .min()
@@ -246,7 +293,12 @@ impl<R: Real> CpuBackend<R> {
         if self.model.sinks.is_empty() {
             return false;
         }
-        let sinks: Vec<(Vector3<R>, Vector3<R>)> = self.model.sinks.iter().map(|s| (vec_of(s.point), vec_of(s.normal))).collect();
+        let sinks: Vec<(Vector3<R>, Vector3<R>)> = self
+            .model
+            .sinks
+            .iter()
+            .map(|s| (vec_of(s.point), vec_of(s.normal)))
+            .collect();
         let behind = |p: &Particle<R>| sinks.iter().any(|(pt, n)| (p.pos - pt).dot(n) < R::zero());
         if !self.pool.install(|| self.particles.par_iter().any(behind)) {
             return false;
@@ -256,7 +308,11 @@ impl<R: Real> CpuBackend<R> {
         for p in &self.particles {
             let gone = behind(p);
             if gone {
-                self.discharges.push(Discharge { time, id: p.id, mass: p.mass.to_f64() });
+                self.discharges.push(Discharge {
+                    time,
+                    id: p.id,
+                    mass: p.mass.to_f64(),
+                });
                 self.energy_ceiling -= p.kinetic_energy() + self.potential_energy(p);
             }
             keep.push(!gone);
@@ -274,7 +330,12 @@ impl<R: Real> CpuBackend<R> {
     }
 
     fn run_error(&self, problem: String, fix: String) -> RunError {
-        RunError { time: self.time(), step: self.steps, problem, fix }
+        RunError {
+            time: self.time(),
+            step: self.steps,
+            problem,
+            fix,
+        }
     }
 
     fn check_overlap(&self) -> Result<(), RunError> {
@@ -284,7 +345,10 @@ impl<R: Real> CpuBackend<R> {
         }
         let with = match d.b {
             Some(b) => format!("particles {} and {b}", d.a),
-            None => format!("particle {} and wall {}", d.a, self.model.walls[self.walls.wall_of[d.element as usize] as usize].name),
+            None => format!(
+                "particle {} and wall {}",
+                d.a, self.model.walls[self.walls.wall_of[d.element as usize] as usize].name
+            ),
         };
         Err(self.run_error(
             format!("the overlap of {with} reached {:.1} % of the radius (limit {:.1} %)", 100.0 * d.ratio, 100.0 * self.model.limits.max_overlap),
@@ -315,14 +379,18 @@ impl<R: Real> CpuBackend<R> {
         if let Some(id) = bad {
             return Err(self.run_error(
                 format!("particle {id} has a non-finite position or velocity"),
-                format!("the integration blew up: lower time_step (now {:e} s)", self.model.time_step),
+                format!(
+                    "the integration blew up: lower time_step (now {:e} s)",
+                    self.model.time_step
+                ),
             ));
         }
         let removed = self.apply_sinks();
         let t2 = Instant::now();
         self.times.sinks += t2 - t1;
         if removed || self.pool.install(|| self.lists.stale(&self.particles)) {
-            self.pool.install(|| self.lists.rebuild(&self.particles, &self.walls));
+            self.pool
+                .install(|| self.lists.rebuild(&self.particles, &self.walls));
         }
         let t3 = Instant::now();
         self.times.neighbors += t3 - t2;
@@ -352,15 +420,26 @@ impl<R: Real> Backend for CpuBackend<R> {
     }
 
     fn step(&mut self, n: u64) -> Result<(), RunError> {
-        for _ in 0..n {
-            self.step_once()?;
-        }
-        Ok(())
+        // One entry into the pool for the whole loop: the stages' own `install`
+        // calls then run inline instead of hopping threads several times a step.
+        let pool = self.pool.clone();
+        pool.install(|| {
+            for _ in 0..n {
+                self.step_once()?;
+            }
+            Ok(())
+        })
     }
 
     fn query(&self, fields: Fields) -> State {
         let ps = &self.particles;
-        let pick = |on: bool, f: &dyn Fn(&Particle<R>) -> [f64; 3]| if on { ps.iter().map(f).collect() } else { Vec::new() };
+        let pick = |on: bool, f: &dyn Fn(&Particle<R>) -> [f64; 3]| {
+            if on {
+                ps.iter().map(f).collect()
+            } else {
+                Vec::new()
+            }
+        };
         State {
             summary: Summary {
                 time: self.time(),
@@ -376,15 +455,25 @@ impl<R: Real> Backend for CpuBackend<R> {
             velocities: pick(fields.velocities, &|p| vec_to_f64(&p.vel)),
             angular_velocities: pick(fields.angular_velocities, &|p| vec_to_f64(&p.omega)),
             orientations: if fields.orientations {
-                ps.iter().map(|p| {
-                    let q = p.orient.quaternion();
-                    [q.w.to_f64(), q.i.to_f64(), q.j.to_f64(), q.k.to_f64()]
-                }).collect()
+                ps.iter()
+                    .map(|p| {
+                        let q = p.orient.quaternion();
+                        [q.w.to_f64(), q.i.to_f64(), q.j.to_f64(), q.k.to_f64()]
+                    })
+                    .collect()
             } else {
                 Vec::new()
             },
-            forces: if fields.forces { self.force.iter().map(vec_to_f64).collect() } else { Vec::new() },
-            torques: if fields.torques { self.torque.iter().map(vec_to_f64).collect() } else { Vec::new() },
+            forces: if fields.forces {
+                self.force.iter().map(vec_to_f64).collect()
+            } else {
+                Vec::new()
+            },
+            torques: if fields.torques {
+                self.torque.iter().map(vec_to_f64).collect()
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -400,25 +489,47 @@ impl<R: Real> Backend for CpuBackend<R> {
         if !std::ptr::eq(model, &self.model) && *model != self.model {
             *self = Self::new(model, self.options)?;
         }
-        let mut particles: Vec<Particle<R>> = model.particles.iter().map(Particle::from_init).collect();
+        let mut particles: Vec<Particle<R>> =
+            model.particles.iter().map(Particle::from_init).collect();
         let mut steps = 0;
         if let Some(s) = saved {
             let n = s.ids.len();
-            if [s.positions.len(), s.velocities.len(), s.angular_velocities.len(), s.orientations.len()].iter().any(|&l| l != n) {
-                return Err(SceneError::new("saved state", "lacks positions, velocities, angular velocities or orientations", "save it with query(Fields::MOTION)"));
+            if [
+                s.positions.len(),
+                s.velocities.len(),
+                s.angular_velocities.len(),
+                s.orientations.len(),
+            ]
+            .iter()
+            .any(|&l| l != n)
+            {
+                return Err(SceneError::new(
+                    "saved state",
+                    "lacks positions, velocities, angular velocities or orientations",
+                    "save it with query(Fields::MOTION)",
+                ));
             }
             let mut restored = Vec::with_capacity(n);
             for k in 0..n {
                 let id = s.ids[k] as usize;
                 let Some(base) = particles.get(id) else {
-                    return Err(SceneError::new(format!("saved state, entry {k}"), format!("particle id {id} is not in the scene"), "restart with the scene the state was saved from"));
+                    return Err(SceneError::new(
+                        format!("saved state, entry {k}"),
+                        format!("particle id {id} is not in the scene"),
+                        "restart with the scene the state was saved from",
+                    ));
                 };
                 let mut p = *base;
                 p.pos = vec_of(s.positions[k]);
                 p.vel = vec_of(s.velocities[k]);
                 p.omega = vec_of(s.angular_velocities[k]);
                 let q = s.orientations[k];
-                p.orient = UnitQuaternion::new_normalize(Quaternion::new(R::of(q[0]), R::of(q[1]), R::of(q[2]), R::of(q[3])));
+                p.orient = UnitQuaternion::new_normalize(Quaternion::new(
+                    R::of(q[0]),
+                    R::of(q[1]),
+                    R::of(q[2]),
+                    R::of(q[3]),
+                ));
                 restored.push(p);
             }
             particles = restored;

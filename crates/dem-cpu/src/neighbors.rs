@@ -97,8 +97,14 @@ impl<R: Real> NeighborList<R> {
         self.builds += 1;
         self.anchor = particles.iter().map(|p| p.pos).collect();
         if n == 0 {
-            self.particles = Rows { start: vec![0], items: vec![] };
-            self.walls = Rows { start: vec![0], items: vec![] };
+            self.particles = Rows {
+                start: vec![0],
+                items: vec![],
+            };
+            self.walls = Rows {
+                start: vec![0],
+                items: vec![],
+            };
             return;
         }
         let skin = self.skin;
@@ -116,7 +122,11 @@ impl<R: Real> NeighborList<R> {
         );
         self.walls = Rows::build(
             n,
-            |i| walls.near(&particles[i].pos, particles[i].radius + skin).count(),
+            |i| {
+                walls
+                    .near(&particles[i].pos, particles[i].radius + skin)
+                    .count()
+            },
             |i, out| {
                 for (slot, e) in out
                     .iter_mut()
@@ -175,13 +185,15 @@ impl<R: Real> Grid<R> {
         let dims = [0, 1, 2].map(|k| (extent[k] / cell).to_f64().floor() as usize + 1);
         let inv_cell = R::one() / cell;
         let cell_of = |p: &Vector3<R>| -> usize {
-            let c = [0, 1, 2].map(|k| {
-                (((p[k] - lo[k]) * inv_cell).to_f64().floor() as usize).min(dims[k] - 1)
-            });
+            let c = [0, 1, 2]
+                .map(|k| (((p[k] - lo[k]) * inv_cell).to_f64().floor() as usize).min(dims[k] - 1));
             (c[2] * dims[1] + c[1]) * dims[0] + c[0]
         };
         let total = dims[0] * dims[1] * dims[2];
-        let cells: Vec<u32> = particles.par_iter().map(|p| cell_of(&p.pos) as u32).collect();
+        let cells: Vec<u32> = particles
+            .par_iter()
+            .map(|p| cell_of(&p.pos) as u32)
+            .collect();
         let mut cell_start = vec![0u32; total + 1];
         for &c in &cells {
             cell_start[c as usize + 1] += 1;
@@ -215,7 +227,9 @@ impl<R: Real> Grid<R> {
     ) -> usize {
         let p = &particles[i];
         let c = [0, 1, 2].map(|k| {
-            (((p.pos[k] - self.origin[k]) * self.inv_cell).to_f64().floor() as i64)
+            (((p.pos[k] - self.origin[k]) * self.inv_cell)
+                .to_f64()
+                .floor() as i64)
                 .clamp(0, self.dims[k] as i64 - 1)
         });
         let mut n = 0;

@@ -57,7 +57,8 @@ impl<R: Real> Particle<R> {
     /// Kinetic energy, translational plus rotational, J.
     pub fn kinetic_energy(&self) -> f64 {
         let half = R::of(0.5);
-        (half * self.mass * self.vel.norm_squared() + half * self.inertia * self.omega.norm_squared())
-            .to_f64()
+        (half * self.mass * self.vel.norm_squared()
+            + half * self.inertia * self.omega.norm_squared())
+        .to_f64()
     }
 }

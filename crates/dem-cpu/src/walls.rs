@@ -84,7 +84,11 @@ impl<R: Real> Walls<R> {
                 let first = out.len();
                 for &e in &near[k..end] {
                     if let Some((geo, region)) = self.elements[e as usize].contact(pos, radius) {
-                        out.push(WallTouch { element: e, geo, region });
+                        out.push(WallTouch {
+                            element: e,
+                            geo,
+                            region,
+                        });
                     }
                 }
                 if self.is_mesh[wall] && out.len() - first > 1 {
@@ -97,7 +101,12 @@ impl<R: Real> Walls<R> {
     }
 
     /// Appends to `out` the touches of one mesh that are distinct contacts.
-    fn keep_distinct(&self, mut touches: Vec<WallTouch<R>>, radius: R, out: &mut Vec<WallTouch<R>>) {
+    fn keep_distinct(
+        &self,
+        mut touches: Vec<WallTouch<R>>,
+        radius: R,
+        out: &mut Vec<WallTouch<R>>,
+    ) {
         let first = out.len();
         let tol = radius * R::of(1e-6);
         touches.sort_by_key(|t| !matches!(t.region, Region::Face));

@@ -1,0 +1,149 @@
+//! Small scenes built in code for the analytical tests.
+#![allow(dead_code)]
+
+use dem_core::contact_law::TangentialModel;
+use dem_core::material::{Material, Stiffness};
+use dem_core::scene::{
+    ContactModel, Limits, Output, ParticleSource, Scene, Shape, Wall, WallShape,
+};
+use dem_core::{Backend, Fields, Model, State};
+use dem_cpu::{CpuBackend, CpuOptions};
+
+pub const R: f64 = 0.004;
+pub const RHO: f64 = 1600.0;
+pub const K: f64 = 3.2e5;
+
+pub fn mass() -> f64 {
+    RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
+}
+
+pub fn material(e: f64, mu: f64) -> Material {
+    Material {
+        name: "bead".into(),
+        density: RHO,
+        restitution: e,
+        friction: mu,
+        wall_friction: mu,
+        stiffness: Stiffness::Normal(K),
+        rolling_friction: 0.0,
+    }
+}
+
+pub fn sphere(p: [f64; 3], v: [f64; 3], w: [f64; 3]) -> ParticleSource {
+    ParticleSource::Particle {
+        shape: Shape::Sphere { radius: R },
+        material: "bead".into(),
+        position: p,
+        velocity: v,
+        angular_velocity: w,
+        orientation: [1.0, 0.0, 0.0, 0.0],
+    }
+}
+
+pub fn floor() -> Wall {
+    Wall {
+        name: "floor".into(),
+        shape: WallShape::Plane {
+            point: [0.0; 3],
+            normal: [0.0, 0.0, 1.0],
+        },
+        removed_at: None,
+    }
+}
+
+pub struct Setup {
+    pub dt: f64,
+    pub gravity: [f64; 3],
+    pub material: Material,
+    pub particles: Vec<ParticleSource>,
+    pub walls: Vec<Wall>,
+    pub tangential: TangentialModel,
+    pub rolling: bool,
+}
+
+impl Setup {
+    pub fn new(dt: f64, material: Material) -> Self {
+        Self {
+            dt,
+            gravity: [0.0; 3],
+            material,
+            particles: vec![],
+            walls: vec![],
+            tangential: TangentialModel::StickSlip,
+            rolling: false,
+        }
+    }
+
+    pub fn model(&self) -> Model {
+        let scene = Scene {
+            name: "test".into(),
+            description: String::new(),
+            gravity: self.gravity,
+            time_step: self.dt,
+            end_time: 1.0,
+            output: Output::default(),
+            materials: vec![self.material.clone()],
+            contact: ContactModel {
+                tangential: self.tangential,
+                rolling_resistance: self.rolling,
+            },
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            sinks: vec![],
+            hopper: None,
+            limits: Limits::default(),
+        };
+        Model::from_scene(&scene, "test").expect("test scene is valid")
+    }
+
+    pub fn backend(&self) -> CpuBackend<f64> {
+        CpuBackend::new(
+            &self.model(),
+            CpuOptions {
+                threads: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap()
+    }
+}
+
+pub fn motion(b: &impl Backend) -> State {
+    b.query(Fields::MOTION)
+}
+
+/// Closed forms of the linear spring-dashpot (shared/reference/verification.md).
+pub struct Impact {
+    pub w0: f64,
+    pub zeta: f64,
+    pub wd: f64,
+}
+
+impl Impact {
+    pub fn new(k: f64, m_eff: f64, e: f64) -> Self {
+        let zeta = dem_core::material::damping_ratio(e);
+        let w0 = (k / m_eff).sqrt();
+        Self {
+            w0,
+            zeta,
+            wd: w0 * (1.0 - zeta * zeta).sqrt(),
+        }
+    }
+    pub fn contact_time(&self) -> f64 {
+        std::f64::consts::PI / self.wd
+    }
+    pub fn max_overlap(&self, v0: f64) -> f64 {
+        let tm = ((1.0 - self.zeta * self.zeta).sqrt() / self.zeta).atan() / self.wd;
+        v0 / self.wd * (-self.zeta * self.w0 * tm).exp() * (self.wd * tm).sin()
+    }
+    /// Most negative overlap rate during the contact, where the dashpot pulls hardest.
+    pub fn min_overlap_rate(&self, v0: f64) -> f64 {
+        let (a, w) = (self.zeta * self.w0, self.wd);
+        let mut t = (2.0 * a * w / (a * a - w * w)).atan() / w;
+        if t < 0.0 {
+            t += std::f64::consts::PI / w;
+        }
+        let rate = |t: f64| v0 * (-a * t).exp() * ((w * t).cos() - a / w * (w * t).sin());
+        rate(t).min(rate(self.contact_time()))
+    }
+}
