@@ -117,4 +117,8 @@ pub trait Backend {
     fn discharges(&self) -> Vec<Discharge>;
     /// Starts again from a scene or a saved state.
     fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError>;
+    /// Wall-clock seconds spent in each stage of the step so far, for profiling.
+    fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
 }

@@ -184,9 +184,11 @@ impl HopperSpec {
             count: self.fill.count,
             shape: self.fill.shape,
             material: self.fill.material.clone(),
-            // Tall enough for any fill; sites inside the floors are skipped.
+            // From the top of the floors (walls are touched from both sides, so a site
+            // below a sloping floor would be clear of it yet outside the hopper), and
+            // tall enough for any fill. The fill slides down into the wedge as it settles.
             region: Region {
-                min: [0.0, 0.0, zo],
+                min: [0.0, 0.0, zt],
                 max: [w, d, zo + 100.0 * w.max(d)],
             },
             gap: self.fill.gap,
@@ -227,6 +229,17 @@ mod tests {
         assert!((spec(60.0).floor_rise() - 0.0289).abs() < 1e-4);
         assert!((spec(30.0).floor_rise() - 0.0866).abs() < 1e-4);
         assert_eq!(spec(90.0).floor_rise(), 0.0);
+    }
+
+    #[test]
+    fn the_fill_starts_above_the_floors() {
+        for beta in [30.0, 60.0, 90.0] {
+            let h = spec(beta);
+            let ParticleSource::Lattice { region, .. } = h.build().fill else {
+                panic!()
+            };
+            assert_eq!(region.min[2], h.outlet_height + h.floor_rise());
+        }
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //! for a complete example.
 
 pub mod backend;
+pub mod bed;
 pub mod contact_law;
 pub mod error;
 pub mod generate;

@@ -78,14 +78,7 @@ impl Model {
 
     /// Parses and checks scene text; `file` names it in messages.
     pub fn parse(text: &str, file: &str) -> Result<Model, SceneError> {
-        let scene: Scene = ron::from_str(text).map_err(|e| {
-            SceneError::new(
-                format!("line {}, column {}", e.position.line, e.position.col),
-                format!("not a valid scene: {}", e.code),
-                "compare with data/scenes/*.ron; every field is described in docs/SCENES.md",
-            )
-            .in_file(file)
-        })?;
+        let scene = Scene::from_ron(text, file)?;
         Self::from_scene(&scene, file)
     }
 

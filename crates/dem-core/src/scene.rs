@@ -40,6 +40,20 @@ pub struct Scene {
     pub limits: Limits,
 }
 
+impl Scene {
+    /// Parses scene text; `file` names it in messages.
+    pub fn from_ron(text: &str, file: &str) -> Result<Scene, crate::error::SceneError> {
+        ron::from_str(text).map_err(|e| {
+            crate::error::SceneError::new(
+                format!("line {}, column {}", e.position.line, e.position.col),
+                format!("not a valid scene: {}", e.code),
+                "compare with data/scenes/*.ron; every field is described in docs/SCENES.md",
+            )
+            .in_file(file)
+        })
+    }
+}
+
 /// When results are written.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

@@ -448,7 +448,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                 contacts: self.contacts,
                 kinetic_energy: ps.iter().map(|p| p.kinetic_energy()).sum(),
                 discharged_count: self.discharges.len(),
-                discharged_mass: self.discharges.iter().map(|d| d.mass).sum(),
+                discharged_mass: self.discharges.iter().fold(0.0, |m, d| m + d.mass),
             },
             ids: ps.iter().map(|p| p.id).collect(),
             positions: pick(fields.positions, &|p| vec_to_f64(&p.pos)),
@@ -479,6 +479,17 @@ impl<R: Real> Backend for CpuBackend<R> {
 
     fn discharges(&self) -> Vec<Discharge> {
         self.discharges.clone()
+    }
+
+    fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
+        let t = &self.times;
+        vec![
+            ("integrate", t.integrate.as_secs_f64()),
+            ("sinks", t.sinks.as_secs_f64()),
+            ("neighbors", t.neighbors.as_secs_f64()),
+            ("forces", t.forces.as_secs_f64()),
+            ("checks", t.checks.as_secs_f64()),
+        ]
     }
 
     fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError> {

@@ -1,0 +1,71 @@
+//! The benchmark bed: N spheres of the lab hopper's bead material in a box
+//! whose footprint grows with N so that the settled bed is always about 18
+//! diameters deep, like the LIGGGHTS anchor's bed
+//! (shared/anchors/liggghts/RESULTS.md). Used by `dem-validate bench` and the
+//! criterion benches, so both time the same thing.
+
+use crate::material::{Material, Stiffness};
+use crate::scene::{
+    ContactModel, Limits, Output, ParticleSource, Region, Scene, Shape, Wall, WallShape,
+};
+
+pub const RADIUS: f64 = 0.004;
+pub const DT: f64 = 1e-5;
+
+fn bead(restitution: f64) -> Material {
+    Material {
+        name: "bead".into(),
+        density: 1600.0,
+        restitution,
+        friction: 0.3,
+        wall_friction: 0.3,
+        stiffness: Stiffness::Normal(3.2e5),
+        rolling_friction: 0.0,
+    }
+}
+
+/// A box, with N beads on a lattice above its floor that settle into a bed
+/// about 18 diameters deep; `restitution` lets a caller settle it with extra damping.
+pub fn bed_scene(n: usize, restitution: f64) -> Scene {
+    let d = 2.0 * RADIUS;
+    let volume = 4.0 / 3.0 * std::f64::consts::PI * RADIUS.powi(3);
+    // Footprint for an 18 d deep bed at 58 % solids.
+    let side = (n as f64 * volume / (0.58 * 18.0 * d)).sqrt().max(4.0 * d);
+    let plane = |point: [f64; 3], normal: [f64; 3]| Wall {
+        name: String::new(),
+        shape: WallShape::Plane { point, normal },
+        removed_at: None,
+    };
+    Scene {
+        name: format!("bed-{n}"),
+        description: String::new(),
+        gravity: [0.0, 0.0, -9.81],
+        time_step: DT,
+        end_time: 1.0,
+        output: Output::default(),
+        materials: vec![bead(restitution)],
+        contact: ContactModel::default(),
+        particles: vec![ParticleSource::Lattice {
+            count: n,
+            shape: Shape::Sphere { radius: RADIUS },
+            material: "bead".into(),
+            region: Region {
+                min: [0.0, 0.0, 0.0],
+                max: [side, side, 1000.0 * d],
+            },
+            gap: 0.05,
+            random_speed: 0.05,
+            seed: 11,
+        }],
+        walls: vec![
+            plane([0.0; 3], [0.0, 0.0, 1.0]),
+            plane([0.0; 3], [1.0, 0.0, 0.0]),
+            plane([side, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            plane([0.0; 3], [0.0, 1.0, 0.0]),
+            plane([0.0, side, 0.0], [0.0, -1.0, 0.0]),
+        ],
+        sinks: vec![],
+        hopper: None,
+        limits: Limits::default(),
+    }
+}

@@ -1,0 +1,138 @@
+//! `dem-validate bench`: particle-steps per second on a settled bed of N
+//! spheres of the lab hopper's bead material, in a box whose footprint grows
+//! with N so that the bed is always about 18 diameters deep (like the
+//! LIGGGHTS anchor's bed: shared/anchors/liggghts/RESULTS.md).
+
+use crate::{Failure, Precision};
+use clap::Args;
+use dem_core::bed::{bed_scene, DT};
+use dem_core::{Backend, Fields, Model, Real, Start};
+use dem_cpu::{CpuBackend, CpuOptions, DEFAULT_SKIN};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Number of spheres.
+    #[arg(long, default_value_t = 2000)]
+    pub n: usize,
+    /// Timed steps.
+    #[arg(long, default_value_t = 2000)]
+    pub steps: u64,
+    /// Worker threads [default: one per core].
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Verlet skin as a fraction of the diameter.
+    #[arg(long, default_value_t = DEFAULT_SKIN)]
+    pub skin: f64,
+    /// Simulated settling time before timing, s (0: time the loose lattice, for memory runs).
+    #[arg(long, default_value_t = 0.15)]
+    pub settle: f64,
+    #[arg(long, value_enum, default_value_t = Precision::F64)]
+    pub precision: Precision,
+}
+
+/// Peak resident memory of this process so far, bytes (Linux).
+pub fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+pub fn bench(args: BenchArgs) -> Result<(), Failure> {
+    if args.n == 0 || args.steps == 0 {
+        return Err(Failure::BadInput(
+            "--n and --steps must be at least 1".into(),
+        ));
+    }
+    match args.precision {
+        Precision::F64 => bench_in::<f64>(&args),
+        Precision::F32 => bench_in::<f32>(&args),
+    }
+}
+
+fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
+    let options = CpuOptions {
+        threads: args.threads,
+        skin: args.skin,
+    };
+    let rss_start = peak_rss().unwrap_or(0);
+    let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
+    let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
+    let mut sim = CpuBackend::<R>::new(&settle_model, options)?;
+    let t0 = Instant::now();
+    let settle_steps = (args.settle / DT).round() as u64;
+    if settle_steps > 0 {
+        eprintln!(
+            "settling {} spheres for {} s ({} steps, e = 0.1)...",
+            args.n, args.settle, settle_steps
+        );
+        sim.step(settle_steps)
+            .map_err(|e| Failure::Stopped(e.to_string()))?;
+        let settled = sim.query(Fields::MOTION);
+        sim.reset(Start::Saved(&timed_model, &settled))?;
+    } else {
+        sim.reset(Start::Scene(&timed_model))?;
+    }
+    let settle_wall = t0.elapsed().as_secs_f64();
+    drop(settle_model);
+    // Warm-up: the restart's first steps rebuild lists and touch all memory.
+    sim.step(100).map_err(|e| Failure::Stopped(e.to_string()))?;
+    let before = sim.query(Fields::NONE).summary;
+    let builds_before = sim.list_builds();
+    let stages_before = sim.stage_seconds();
+    let t1 = Instant::now();
+    sim.step(args.steps)
+        .map_err(|e| Failure::Stopped(e.to_string()))?;
+    let wall = t1.elapsed().as_secs_f64();
+    let after = sim.query(Fields::NONE).summary;
+    let rate = args.n as f64 * args.steps as f64 / wall;
+    let threads = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .map(|p| p.current_num_threads())
+        .unwrap_or(1);
+    let rss = peak_rss().unwrap_or(0);
+    println!("n                      {}", args.n);
+    println!("precision              {}", std::any::type_name::<R>());
+    println!("threads                {threads}");
+    println!("skin                   {} d", args.skin);
+    println!(
+        "settle                 {} s simulated, {settle_wall:.1} s wall",
+        args.settle
+    );
+    println!("steps                  {}", args.steps);
+    println!("wall_s                 {wall:.3}");
+    println!("particle_steps_per_s   {rate:.4e}");
+    println!("per_thread             {:.4e}", rate / threads as f64);
+    println!(
+        "contacts_per_particle  {:.3}",
+        after.contacts as f64 / args.n as f64
+    );
+    println!(
+        "kinetic_energy_j       {:.3e} -> {:.3e}",
+        before.kinetic_energy, after.kinetic_energy
+    );
+    println!(
+        "list_builds            {}",
+        sim.list_builds() - builds_before
+    );
+    let stages: Vec<String> = sim
+        .stage_seconds()
+        .iter()
+        .zip(stages_before.iter())
+        .map(|((name, t), (_, t0))| format!("{name} {:.0}%", 100.0 * (t - t0) / wall))
+        .collect();
+    println!("stages                 {}", stages.join(", "));
+    println!(
+        "state_bytes_per_sphere {:.0}",
+        sim.state_bytes() as f64 / args.n as f64
+    );
+    println!(
+        "peak_rss_bytes_per_sphere {:.0} (peak {:.1} MiB, {:.1} MiB before building)",
+        (rss.saturating_sub(rss_start)) as f64 / args.n as f64,
+        rss as f64 / 1048576.0,
+        rss_start as f64 / 1048576.0
+    );
+    Ok(())
+}

@@ -1,0 +1,96 @@
+//! `dem-validate`: runs scenes, benchmarks the backends, and (later) runs the
+//! validation suite. Exit codes: 0 done, 1 the run stopped (runaway numerics),
+//! 2 bad input (scene file or options).
+
+mod bench;
+mod chart;
+mod discharge;
+mod run;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "dem-validate",
+    version,
+    about = "Runs DEM scenes, benchmarks and validation checks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BackendChoice {
+    /// The CPU reference backend.
+    Cpu,
+    /// The GPU backend (not built yet).
+    Gpu,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Precision {
+    /// Double precision: the accuracy reference.
+    F64,
+    /// Single precision: what the GPU computes.
+    F32,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Runs a scene and writes its discharge curve, summary and chart.
+    ///
+    /// With no SCENE it runs the embedded default: the lab hopper at beta = 60 deg with
+    /// 2000 spheres (data/scenes/hopper-60-spheres.ron).
+    Run(run::RunArgs),
+    /// Times a settled bed of N spheres (the lab hopper's bead material) and prints
+    /// particle-steps per second, for side-by-side runs with peer codes.
+    Bench(bench::BenchArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Bench(args) => bench::bench(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::BadInput(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Stopped(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+/// Why a command did not finish.
+pub enum Failure {
+    /// The input is wrong: the message says where and what to change.
+    BadInput(String),
+    /// The run started but had to stop; what was written so far is kept.
+    Stopped(String),
+}
+
+impl From<dem_core::SceneError> for Failure {
+    fn from(e: dem_core::SceneError) -> Self {
+        Failure::BadInput(e.to_string())
+    }
+}
+
+pub fn io_failure(path: &std::path::Path, e: std::io::Error) -> Failure {
+    Failure::BadInput(format!(
+        "{}: cannot write: {e}\n  fix: choose another --out folder",
+        path.display()
+    ))
+}
+
+/// The default output folder of a scene.
+pub fn default_out(name: &str) -> PathBuf {
+    PathBuf::from("out").join(name)
+}

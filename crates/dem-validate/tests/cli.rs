@@ -1,0 +1,198 @@
+//! The command line as a user meets it: bad input gets a clear message that
+//! names the place and the fix, exit code 2, never a panic; a run whose
+//! numerics run away stops with exit code 1 and keeps what it wrote.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dem-validate"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dem-validate-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const MATERIAL: &str = r#"Material(name: "bead", density: 1600.0, restitution: 0.45, friction: 0.3,
+                 wall_friction: 0.3, stiffness: Normal(3.2e5))"#;
+
+fn scene(materials: &str, particles: &str, extra: &str) -> String {
+    format!(
+        r#"Scene(
+    name: "t",
+    gravity: (0.0, 0.0, -9.81),
+    time_step: 1e-5,
+    end_time: 0.05,
+    materials: [{materials}],
+    particles: [{particles}],
+    walls: [(name: "floor", shape: Plane(point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0)))],
+    {extra}
+)"#
+    )
+}
+
+fn bead_at(z: f64) -> String {
+    format!(
+        r#"Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0, 0.0, {z}))"#
+    )
+}
+
+fn run_scene(name: &str, text: &str, args: &[&str]) -> (Output, PathBuf) {
+    let dir = scratch(name);
+    let path = dir.join("scene.ron");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let output = bin()
+        .arg("run")
+        .arg(&path)
+        .arg("--out")
+        .arg(&out)
+        .arg("--quiet")
+        .args(args)
+        .output()
+        .unwrap();
+    (output, out)
+}
+
+fn assert_bad_input(output: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "exit code; stderr:\n{err}");
+    assert!(!err.contains("panicked"), "panic:\n{err}");
+    assert!(err.contains("scene.ron"), "names the file:\n{err}");
+    assert!(err.contains("fix:"), "says what to change:\n{err}");
+    for n in needles {
+        assert!(err.contains(n), "mentions '{n}':\n{err}");
+    }
+}
+
+#[test]
+fn a_malformed_scene_names_the_line_and_column() {
+    let text = scene(MATERIAL, &bead_at(0.01), "").replace("time_step: 1e-5,", "time_step: 1e-5\n");
+    let (o, _) = run_scene("malformed", &text, &[]);
+    assert_bad_input(&o, &["line 6", "column"]);
+}
+
+#[test]
+fn a_negative_density_is_refused_with_its_place() {
+    let (o, _) = run_scene(
+        "density",
+        &scene(&MATERIAL.replace("1600.0", "-1600.0"), &bead_at(0.01), ""),
+        &[],
+    );
+    assert_bad_input(&o, &["materials[0]", "density", "-1600"]);
+}
+
+#[test]
+fn a_restitution_outside_zero_one_is_refused() {
+    for e in ["1.5", "0.0"] {
+        let (o, _) = run_scene(
+            "restitution",
+            &scene(&MATERIAL.replace("0.45", e), &bead_at(0.01), ""),
+            &[],
+        );
+        assert_bad_input(&o, &["restitution", "(0, 1]"]);
+    }
+}
+
+#[test]
+fn particles_that_start_overlapping_are_refused() {
+    let two = format!("{}, {}", bead_at(0.01), bead_at(0.015));
+    let (o, _) = run_scene("overlap", &scene(MATERIAL, &two, ""), &[]);
+    assert_bad_input(&o, &["particles 0 and 1", "overlapping"]);
+}
+
+#[test]
+fn a_particle_outside_the_walls_is_refused() {
+    let (o, _) = run_scene("outside", &scene(MATERIAL, &bead_at(-0.02), ""), &[]);
+    assert_bad_input(&o, &["particle 0", "outside", "floor"]);
+}
+
+#[test]
+fn an_unknown_material_lists_the_known_ones() {
+    let p = bead_at(0.01).replace("\"bead\"", "\"beed\"");
+    let (o, _) = run_scene("material", &scene(MATERIAL, &p, ""), &[]);
+    assert_bad_input(&o, &["particles[0].material", "beed", "bead"]);
+}
+
+#[test]
+fn a_time_step_too_coarse_for_the_contact_is_refused() {
+    let text = scene(MATERIAL, &bead_at(0.01), "").replace("time_step: 1e-5", "time_step: 1e-4");
+    let (o, _) = run_scene("dt", &text, &[]);
+    assert_bad_input(&o, &["time_step", "steps", "at most"]);
+}
+
+#[test]
+fn a_missing_file_and_bad_options_are_clear() {
+    let o = bin()
+        .args(["run", "/nonexistent/scene.ron", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot be read"));
+    let (o, _) = run_scene(
+        "until",
+        &scene(MATERIAL, &bead_at(0.01), ""),
+        &["--until", "-1"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--until"));
+    let (o, _) = run_scene(
+        "gpu",
+        &scene(MATERIAL, &bead_at(0.01), ""),
+        &["--backend", "gpu"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--backend cpu"));
+}
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_run_writes_its_curve_trace_summary_and_chart() {
+    let (o, out) = run_scene(
+        "good",
+        &scene(MATERIAL, &bead_at(0.01), ""),
+        &["--trace", "--until", "0.02", "--threads", "1"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let curve = read(&out.join("discharge.csv"));
+    assert!(curve.starts_with("time_s,discharged_count"));
+    // 0.02 s at 0.01 s intervals: t = 0, 0.01, 0.02.
+    assert_eq!(curve.lines().count(), 4, "{curve}");
+    let trace = read(&out.join("trace.csv"));
+    let last = trace.lines().last().unwrap();
+    let fields: Vec<f64> = last.split(',').map(|f| f.parse().unwrap()).collect();
+    assert_eq!(fields.len(), 15);
+    // Free fall for 0.02 s from rest: z = 0.01 - g t^2 / 2.
+    assert!(
+        (fields[4] - (0.01 - 9.81 * 0.02 * 0.02 / 2.0)).abs() < 1e-9,
+        "z = {}",
+        fields[4]
+    );
+    let summary = read(&out.join("summary.json"));
+    assert!(summary.contains("\"status\": \"finished\""), "{summary}");
+    assert!(summary.contains("\"steps\": 2000"), "{summary}");
+    assert!(read(&out.join("discharge.svg")).contains("<svg"));
+}
+
+#[test]
+fn runaway_overlap_stops_the_run_and_keeps_what_was_written() {
+    // A bead thrown at 60 m/s into a floor of K_n = 3.2e5 N/m would sink v / w0 = 2.2 mm,
+    // over half its radius.
+    let p = r#"Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0, 0.0, 0.01), velocity: (0.0, 0.0, -60.0))"#;
+    let (o, out) = run_scene("runaway", &scene(MATERIAL, p, ""), &["--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("overlap") && err.contains("fix:") && err.contains("stiffness"),
+        "{err}"
+    );
+    assert!(read(&out.join("summary.json")).contains("stopped"));
+    assert!(read(&out.join("discharge.csv")).lines().count() >= 2);
+}
