@@ -100,7 +100,11 @@ impl<R: Real> Walls<R> {
         }
     }
 
-    /// Appends to `out` the touches of one mesh that are distinct contacts.
+    /// Appends to `out` the touches of one mesh that are distinct contacts:
+    /// faces first, then edges and vertices. A touch is dropped if its closest
+    /// point is that of a touch already kept (two coplanar triangles both
+    /// "contain" a centre right over their shared edge), and an edge or vertex
+    /// touch also if its point lies on a triangle already touched by its face.
     fn keep_distinct(
         &self,
         mut touches: Vec<WallTouch<R>>,
@@ -109,27 +113,23 @@ impl<R: Real> Walls<R> {
     ) {
         let first = out.len();
         let tol = radius * R::of(1e-6);
+        let closest = |t: &WallTouch<R>| t.geo.point + t.geo.normal * (t.geo.overlap * R::of(0.5));
         touches.sort_by_key(|t| !matches!(t.region, Region::Face));
-        for t in touches.iter() {
-            let keep = match t.region {
-                Region::Face => true,
-                _ => {
-                    let q = t.geo.point + t.geo.normal * (t.geo.overlap * R::of(0.5));
-                    !out[first..].iter().any(|c| {
-                        let cq = c.geo.point + c.geo.normal * (c.geo.overlap * R::of(0.5));
-                        let same_point = (cq - q).norm_squared() <= tol * tol;
-                        let on_touched_face = matches!(c.region, Region::Face)
-                            && match &self.elements[c.element as usize] {
-                                WallElement::Polygon { vertices, normal } => {
-                                    point_on_polygon(&q, vertices, normal, tol)
-                                }
-                                WallElement::Plane { .. } => false,
-                            };
-                        same_point || on_touched_face
-                    })
-                }
-            };
-            if keep {
+        for t in &touches {
+            let q = closest(t);
+            let duplicate = out[first..].iter().any(|kept| {
+                let same_point = (closest(kept) - q).norm_squared() <= tol * tol;
+                let on_touched_face = !matches!(t.region, Region::Face)
+                    && matches!(kept.region, Region::Face)
+                    && match &self.elements[kept.element as usize] {
+                        WallElement::Polygon { vertices, normal } => {
+                            point_on_polygon(&q, vertices, normal, tol)
+                        }
+                        WallElement::Plane { .. } => false,
+                    };
+                same_point || on_touched_face
+            });
+            if !duplicate {
                 out.push(*t);
             }
         }

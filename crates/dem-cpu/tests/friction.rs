@@ -1,7 +1,10 @@
 //! Friction and rotation against closed forms (shared/reference/verification.md):
 //! sliding then rolling (the 5/7 law), a sphere on an incline above and below
 //! the friction angle, gross-sliding oblique impact, and rolling resistance.
-//! Each runs with the paper's stick-slip law and with the Cundall-Strack spring.
+//! Each runs with the paper's stick-slip law and with the Cundall-Strack spring,
+//! except the gross-sliding impact: its closed form assumes Coulomb sliding from
+//! the first instant, which the stick-slip law gives and a spring (which needs a
+//! few steps to stretch to the Coulomb limit) does not.
 
 mod common;
 use common::*;
