@@ -68,6 +68,7 @@ pub fn sphere_sphere<R: Real>(
 
 /// The tangential force model (a scene chooses one).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum TangentialModel {
     /// The Coulomb stick-slip law of the BLAZE-DEM papers: no memory,
     /// F_T = -min(mu |F_N|, min(min(|V1T|, |V2T|), mu |V_T|) m_eff / dt) t.

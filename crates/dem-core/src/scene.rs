@@ -130,6 +130,7 @@ impl Default for Limits {
 
 /// A particle shape. Convex polyhedra join as further variants.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum Shape {
     /// Radius in m.
     Sphere { radius: f64 },
@@ -165,6 +166,7 @@ pub struct Region {
 
 /// Where particles come from.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum ParticleSource {
     /// One particle, given explicitly.
     Particle {
@@ -228,6 +230,7 @@ pub struct Wall {
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
 pub enum WallShape {
     /// An infinite plane; particles stay on the side `normal` points to.
     Plane { point: Vec3, normal: Vec3 },

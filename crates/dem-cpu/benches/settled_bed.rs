@@ -14,7 +14,7 @@ const STEPS: u64 = 10;
 fn settled(n: usize) -> (Model, dem_core::State) {
     let settle = Model::from_scene(&bed_scene(n, 0.1), "bench bed").unwrap();
     let mut sim = CpuBackend::<f64>::new(&settle, CpuOptions::default()).unwrap();
-    sim.step((0.15 / DT) as u64).unwrap();
+    sim.step((0.4 / DT) as u64).unwrap();
     let state = sim.query(Fields::MOTION);
     (
         Model::from_scene(&bed_scene(n, 0.45), "bench bed").unwrap(),

@@ -25,7 +25,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = DEFAULT_SKIN)]
     pub skin: f64,
     /// Simulated settling time before timing, s (0: time the loose lattice, for memory runs).
-    #[arg(long, default_value_t = 0.15)]
+    #[arg(long, default_value_t = 0.4)]
     pub settle: f64,
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
@@ -59,20 +59,26 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let rss_start = peak_rss().unwrap_or(0);
     let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
     let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
-    let mut sim = CpuBackend::<R>::new(&settle_model, options)?;
+    // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
     let settle_steps = (args.settle / DT).round() as u64;
+    let mut sim = CpuBackend::<R>::new(&timed_model, options)?;
     if settle_steps > 0 {
         eprintln!(
             "settling {} spheres for {} s ({} steps, e = 0.1)...",
             args.n, args.settle, settle_steps
         );
-        sim.step(settle_steps)
+        let mut settling = CpuBackend::<R>::new(
+            &settle_model,
+            CpuOptions {
+                threads: 0,
+                ..options
+            },
+        )?;
+        settling
+            .step(settle_steps)
             .map_err(|e| Failure::Stopped(e.to_string()))?;
-        let settled = sim.query(Fields::MOTION);
-        sim.reset(Start::Saved(&timed_model, &settled))?;
-    } else {
-        sim.reset(Start::Scene(&timed_model))?;
+        sim.reset(Start::Saved(&timed_model, &settling.query(Fields::MOTION)))?;
     }
     let settle_wall = t0.elapsed().as_secs_f64();
     drop(settle_model);

@@ -76,6 +76,13 @@ fn a_malformed_scene_names_the_line_and_column() {
 }
 
 #[test]
+fn a_misspelt_field_is_an_error_not_a_silent_default() {
+    let p = r#"Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0, 0.0, 0.01), velocty: (1.0, 0.0, 0.0))"#;
+    let (o, _) = run_scene("misspelt", &scene(MATERIAL, p, ""), &[]);
+    assert_bad_input(&o, &["velocty", "line"]);
+}
+
+#[test]
 fn a_negative_density_is_refused_with_its_place() {
     let (o, _) = run_scene(
         "density",
@@ -135,7 +142,7 @@ fn a_missing_file_and_bad_options_are_clear() {
     let (o, _) = run_scene(
         "until",
         &scene(MATERIAL, &bead_at(0.01), ""),
-        &["--until", "-1"],
+        &["--until", "0"],
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--until"));

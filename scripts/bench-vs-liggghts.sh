@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Side by side, in one run on one machine: LIGGGHTS 3.8 (Debian package) and
+# dem-validate bench on settled beds of 2,000 and 20,000 spheres, one core each.
+# LIGGGHTS runs its own anchor scripts from ../shared/anchors/liggghts (its bed:
+# d = 10 mm, laterally periodic, hooke with tangential history); ours runs the lab
+# bead bed of dem_core::bed (d = 8 mm, walls, stick-slip). Both are about 18
+# diameters deep with about 5 contacts per particle. Prints particle-steps per
+# second and the ratio. Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+anchor="$root/../shared/anchors/liggghts"
+work=${LIGGGHTS_WORK:-/tmp/liggghts}
+steps_small=${1:-5000}
+steps_large=${2:-1000}
+command -v liggghts >/dev/null || { echo "needs LIGGGHTS: apt-get install -y liggghts" >&2; exit 1; }
+if [ ! -f "$work/bed20000_relaxed.restart" ]; then
+  echo "preparing the LIGGGHTS beds in $work (about a minute)..." >&2
+  rm -rf "$work"; cp -r "$anchor" "$work"; chmod -R u+w "$work"; mkdir -p "$work/logs"
+  (cd "$work" && liggghts -in bed_prep.in -var nsettle 70000 >/dev/null && liggghts -in bed_export.in -log none >/dev/null \
+    && python3 tile_bed.py 1 1 bed2000.data && python3 tile_bed.py 5 2 bed20000.data \
+    && liggghts -in bed_relax.in -var N 2000 >/dev/null && liggghts -in bed_relax.in -var N 20000 >/dev/null)
+fi
+(cd "$root" && cargo build --release -q -p dem-validate)
+ours="$root/target/release/dem-validate"
+loop_rate() { # N STEPS -> particle-steps per second from LIGGGHTS' Loop time
+  (cd "$work" && liggghts -in bench.in -var N "$1" -var steps "$2" -log none) \
+    | awk -v n="$1" -v s="$2" '/^Loop time/ {printf "%.4e", n*s/$4}'
+}
+printf "%-8s %-8s %-14s %-14s %s\n" N steps LIGGGHTS dem-cpu ratio
+for pair in "2000 $steps_small" "20000 $steps_large"; do
+  set -- $pair
+  l=$(loop_rate "$1" "$2")
+  o=$("$ours" bench --n "$1" --steps "$2" --threads 1 2>/dev/null | awk '/^particle_steps_per_s/ {print $2}')
+  printf "%-8s %-8s %-14s %-14s %.2f\n" "$1" "$2" "$l" "$o" "$(python3 -c "print($o/$l)")"
+done
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"
