@@ -86,6 +86,27 @@ impl Model {
         build(scene, file).map_err(|e| e.in_file(file))
     }
 
+    /// Everything but the particle list: what a backend keeps (the particles
+    /// live in the backend's own layout, and a million of them in both forms
+    /// would double the memory).
+    pub fn without_particles(&self) -> Model {
+        Model {
+            name: self.name.clone(),
+            source: self.source.clone(),
+            gravity: self.gravity,
+            time_step: self.time_step,
+            end_time: self.end_time,
+            output: self.output.clone(),
+            materials: self.materials.clone(),
+            contact: self.contact.clone(),
+            particles: Vec::new(),
+            walls: self.walls.clone(),
+            sinks: self.sinks.clone(),
+            limits: self.limits.clone(),
+            gate_open_time: self.gate_open_time,
+        }
+    }
+
     /// Total mass of all particles, kg.
     pub fn total_mass(&self) -> f64 {
         self.particles.iter().map(|p| p.mass).sum()
@@ -305,7 +326,7 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
             &mut particles,
         )?;
     }
-    check_no_overlaps(&particles, &sources_places(&sources), &walls)?;
+    check_no_overlaps(&particles, &walls)?;
     check_time_step(scene.time_step, &materials, &particles, &scene.contact)?;
 
     Ok(Model {
@@ -323,10 +344,6 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
         limits: scene.limits.clone(),
         gate_open_time,
     })
-}
-
-fn sources_places(sources: &[(String, ParticleSource)]) -> Vec<String> {
-    sources.iter().map(|(p, _)| p.clone()).collect()
 }
 
 fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneError> {
@@ -652,79 +669,59 @@ fn check_region(place: &str, region: &crate::scene::Region) -> Result<(), SceneE
 pub const START_OVERLAP_TOLERANCE: f64 = 1e-3;
 
 /// Particles must start apart and inside the walls.
-fn check_no_overlaps(
-    particles: &[ParticleInit],
-    _places: &[String],
-    walls: &[ModelWall],
-) -> Result<(), SceneError> {
-    let rmax = particles
-        .iter()
-        .map(|p| p.shape.bounding_radius())
-        .fold(0.0, f64::max);
+fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<(), SceneError> {
+    let rmax = particles.iter().map(|p| p.shape.bounding_radius()).fold(0.0, f64::max);
     if particles.is_empty() {
         return Ok(());
     }
+    // Cells of the largest diameter, as (cell key, index) sorted by key: 16 bytes a
+    // particle, so that checking a million particles costs little memory.
     let cell = 2.0 * rmax;
-    let key = |p: &Vector3<f64>| {
-        [
-            (p.x / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.z / cell).floor() as i64,
-        ]
+    let key = |p: &Vector3<f64>, d: [i64; 3]| -> u64 {
+        let c = [p.x, p.y, p.z].map(|x| (x / cell).floor() as i64);
+        // 21 bits per axis (wrapping): a collision only adds candidates, never misses one.
+        let k = |a: usize| ((c[a] + d[a]) as u64) & 0x1F_FFFF;
+        (k(0) << 42) | (k(1) << 21) | k(2)
     };
-    let mut grid: std::collections::HashMap<[i64; 3], Vec<usize>> =
-        std::collections::HashMap::new();
+    let mut cells: Vec<(u64, u32)> = particles.iter().enumerate().map(|(i, p)| (key(&p.position, [0; 3]), i as u32)).collect();
+    cells.sort_unstable();
     for (i, p) in particles.iter().enumerate() {
-        grid.entry(key(&p.position)).or_default().push(i);
-    }
-    for (i, p) in particles.iter().enumerate() {
-        let k = key(&p.position);
         for d in 0..27i64 {
-            let c = [k[0] + d % 3 - 1, k[1] + (d / 3) % 3 - 1, k[2] + d / 9 - 1];
-            for &j in grid.get(&c).into_iter().flatten() {
+            let k = key(&p.position, [d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1]);
+            let from = cells.partition_point(|c| c.0 < k);
+            for &(ck, j) in &cells[from..] {
+                if ck != k {
+                    break;
+                }
+                let j = j as usize;
                 if j <= i {
                     continue;
                 }
                 let q = &particles[j];
                 let reach = p.shape.bounding_radius() + q.shape.bounding_radius();
                 let dist = (p.position - q.position).norm();
-                let tolerance = START_OVERLAP_TOLERANCE
-                    * p.shape.bounding_radius().min(q.shape.bounding_radius());
+                let tolerance = START_OVERLAP_TOLERANCE * p.shape.bounding_radius().min(q.shape.bounding_radius());
                 if dist < reach - tolerance {
                     return Err(SceneError::new(
-                        format!(
-                            "particles {i} and {j} (in the order listed, generated ones included)"
-                        ),
-                        format!(
-                            "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
-                            reach - dist,
-                            p.position.x,
-                            p.position.y,
-                            p.position.z
-                        ),
+                        format!("particles {i} and {j} (in the order listed, generated ones included)"),
+                        format!("start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})", reach - dist, p.position.x, p.position.y, p.position.z),
                         "move them apart: particles must not touch at the start",
                     ));
                 }
             }
         }
     }
+    drop(cells);
     for (i, p) in particles.iter().enumerate() {
         let r = p.shape.bounding_radius();
         for w in walls.iter().filter(|w| w.removed_at != Some(0.0)) {
             for e in &w.elements {
                 let d = e.distance(&p.position);
                 if d < r * (1.0 - START_OVERLAP_TOLERANCE) {
-                    let what = if d < 0.0 {
-                        "starts outside"
-                    } else {
-                        "starts overlapping"
-                    };
+                    let what = if d < 0.0 { "starts outside" } else { "starts overlapping" };
                     return Err(SceneError::new(
                         format!("particle {i} (in the order listed, generated ones included)"),
-                        format!(
-                            "{what} wall {} at ({:.4}, {:.4}, {:.4})",
-                            w.name, p.position.x, p.position.y, p.position.z
-                        ),
+                        format!("{what} wall {} at ({:.4}, {:.4}, {:.4})", w.name, p.position.x, p.position.y, p.position.z),
                         "move the particle inside the walls, clear of them by its radius",
                     ));
                 }

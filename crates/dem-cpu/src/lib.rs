@@ -121,7 +121,7 @@ impl<R: Real> CpuBackend<R> {
         );
         let skin = R::of(options.skin * 2.0 * model.max_radius());
         let mut backend = Self {
-            model: model.clone(),
+            model: model.without_particles(),
             options,
             pool,
             laws,
@@ -198,18 +198,19 @@ impl<R: Real> CpuBackend<R> {
             self.lists.rebuild(&self.particles, &self.walls);
         });
         self.compute_forces();
+        // Energy scale: kinetic energy plus the weight of the particles over their height
+        // span and a few radii (so that a single resting particle still has a scale).
         let g = self.model.gravity.norm();
-        let heights: Vec<f64> = self
-            .particles
-            .iter()
-            .map(|p| self.potential_energy(p) / p.mass.to_f64())
-            .collect();
-        let span = heights.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
-            - heights.iter().cloned().fold(f64::INFINITY, f64::min);
-        let kinetic: f64 = self.particles.iter().map(|p| p.kinetic_energy()).sum();
-        let mass = self.model.total_mass();
-        self.energy_scale =
-            kinetic + mass * (span.max(0.0) + g * 4.0 * self.model.max_radius()) + 1e-300;
+        let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
+        for p in &self.particles {
+            let h = self.potential_energy(p) / p.mass.to_f64();
+            lo = lo.min(h);
+            hi = hi.max(h);
+            mass += p.mass.to_f64();
+            kinetic += p.kinetic_energy();
+            rmax = rmax.max(p.radius.to_f64());
+        }
+        self.energy_scale = kinetic + mass * ((hi - lo).max(0.0) + g * 4.0 * rmax) + 1e-300;
         self.energy_ceiling = self.mechanical_energy();
     }
 
@@ -497,7 +498,7 @@ impl<R: Real> Backend for CpuBackend<R> {
             Start::Scene(m) => (m, None),
             Start::Saved(m, s) => (m, Some(s)),
         };
-        if !std::ptr::eq(model, &self.model) && *model != self.model {
+        if model.without_particles() != self.model {
             *self = Self::new(model, self.options)?;
         }
         let mut particles: Vec<Particle<R>> =

@@ -57,8 +57,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         skin: args.skin,
     };
     let rss_start = peak_rss().unwrap_or(0);
-    let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
-    let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
+    let mut timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
     let settle_steps = (args.settle / DT).round() as u64;
@@ -68,6 +67,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
             "settling {} spheres for {} s ({} steps, e = 0.1)...",
             args.n, args.settle, settle_steps
         );
+        let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
         let mut settling = CpuBackend::<R>::new(
             &settle_model,
             CpuOptions {
@@ -81,7 +81,8 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         sim.reset(Start::Saved(&timed_model, &settling.query(Fields::MOTION)))?;
     }
     let settle_wall = t0.elapsed().as_secs_f64();
-    drop(settle_model);
+    // The backend holds the particles; the model's list is no longer needed.
+    timed_model.particles = Vec::new();
     // Warm-up: the restart's first steps rebuild lists and touch all memory.
     sim.step(100).map_err(|e| Failure::Stopped(e.to_string()))?;
     let before = sim.query(Fields::NONE).summary;

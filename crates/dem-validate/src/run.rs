@@ -109,9 +109,12 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         (BackendChoice::Cpu, Precision::F64) => Box::new(CpuBackend::<f64>::new(&model, options)?),
         (BackendChoice::Cpu, Precision::F32) => Box::new(CpuBackend::<f32>::new(&model, options)?),
     };
+    // The backend holds the particles now; keep what the report needs, free the rest.
+    let (count, mass) = (model.particles.len(), model.total_mass());
+    model.particles = Vec::new();
     let out = args.out.clone().unwrap_or_else(|| default_out(&model.name));
     std::fs::create_dir_all(&out).map_err(|e| io_failure(&out, e))?;
-    drive(backend.as_mut(), &model, &out, &args)
+    drive(backend.as_mut(), &model, (count, mass), &out, &args)
 }
 
 struct Writers {
@@ -128,6 +131,7 @@ fn create(path: &Path) -> Result<BufWriter<File>, Failure> {
 fn drive(
     backend: &mut dyn Backend,
     model: &Model,
+    (n0, fill_mass): (usize, f64),
     out: &Path,
     args: &RunArgs,
 ) -> Result<(), Failure> {
@@ -137,8 +141,6 @@ fn drive(
     let output_every = every(model.output.interval);
     let trace_every = every(model.output.trace_interval.unwrap_or(model.output.interval));
     let gate_step = model.gate_open_time.map(|t| (t / dt).round() as u64);
-    let fill_mass = model.total_mass();
-    let n0 = model.particles.len();
 
     let mut w = Writers {
         curve: create(&out.join("discharge.csv"))?,
