@@ -93,6 +93,8 @@ pub struct ContactLaw<R: Real> {
     /// Rolling resistance mu_r; zero turns it off.
     pub rolling_friction: R,
     pub dt: R,
+    /// 1 / dt, so the hot path multiplies instead of dividing.
+    pub inv_dt: R,
 }
 
 /// The tangential model with its coefficients resolved for one contact.
@@ -150,17 +152,21 @@ pub fn contact_force<R: Real>(
     let v_t = v_rel - n * vn;
     let f_t = match law.tangential {
         TangentialLaw::StickSlip => {
-            let vt_mag = v_t.norm();
-            if vt_mag > R::zero() {
-                // Slowest moving body's own tangential speed; a fixed wall has none
+            let vt2 = v_t.norm_squared();
+            if vt2 > R::zero() {
+                // min(|V1T|, |V2T|, mu |V_T|), taken on squares: sqrt is monotonic and
+                // correctly rounded, so this is the same number with one square root.
+                // The slowest moving body's own tangential speed; a fixed wall has none
                 // and is left out of the minimum (docs/PHYSICS.md).
-                let mut cap = law.friction * vt_mag;
-                cap = cap.min((va - n * va.dot(&n)).norm());
-                if let Some(_) = b {
-                    cap = cap.min((vb - n * vb.dot(&n)).norm());
+                let mut cap2 = law.friction * law.friction * vt2;
+                cap2 = cap2.min((va - n * va.dot(&n)).norm_squared());
+                if b.is_some() {
+                    cap2 = cap2.min((vb - n * vb.dot(&n)).norm_squared());
                 }
-                let mag = coulomb.min(cap * m_eff / law.dt);
-                v_t * (-mag / vt_mag)
+                // The two roots are independent, so the processor overlaps them.
+                let (cap, vt) = (cap2.sqrt(), vt2.sqrt());
+                let mag = coulomb.min(cap * m_eff * law.inv_dt);
+                v_t * (-mag / vt)
             } else {
                 Vector3::zeros()
             }
@@ -247,7 +253,7 @@ fn rolling_torque<R: Real>(
         }
         None => (lever_a, a.inertia),
     };
-    let mag = (law.rolling_friction * fn_mag.abs() * r_eff).min(i_eff * w_mag / law.dt);
+    let mag = (law.rolling_friction * fn_mag.abs() * r_eff).min(i_eff * w_mag * law.inv_dt);
     w_roll * (-mag / w_mag)
 }
 
@@ -274,6 +280,7 @@ mod tests {
             tangential: TangentialLaw::StickSlip,
             rolling_friction: 0.0,
             dt: 1e-5,
+            inv_dt: 1e5,
         }
     }
 

@@ -286,7 +286,7 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
     }
     for (i, s) in sinks.iter().enumerate() {
         let n = Vector3::from(s.normal);
-        if !finite3(&s.point) || !(n.norm() > 0.0) || !n.norm().is_finite() {
+        if !(finite3(&s.point) && n.norm() > 0.0 && n.norm().is_finite()) {
             return Err(SceneError::new(
                 format!("sinks[{i}]"),
                 "needs a finite point and a non-zero normal",
@@ -366,7 +366,7 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
     let (elements, is_mesh) = match &w.shape {
         WallShape::Plane { point, normal } => {
             let n = Vector3::from(*normal);
-            if !finite3(point) || !(n.norm() > 0.0 && n.norm().is_finite()) {
+            if !(finite3(point) && n.norm() > 0.0 && n.norm().is_finite()) {
                 return Err(SceneError::new(
                     format!("{name}.shape"),
                     "a plane needs a finite point and a non-zero normal",
@@ -670,7 +670,10 @@ pub const START_OVERLAP_TOLERANCE: f64 = 1e-3;
 
 /// Particles must start apart and inside the walls.
 fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<(), SceneError> {
-    let rmax = particles.iter().map(|p| p.shape.bounding_radius()).fold(0.0, f64::max);
+    let rmax = particles
+        .iter()
+        .map(|p| p.shape.bounding_radius())
+        .fold(0.0, f64::max);
     if particles.is_empty() {
         return Ok(());
     }
@@ -683,7 +686,11 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
         let k = |a: usize| ((c[a] + d[a]) as u64) & 0x1F_FFFF;
         (k(0) << 42) | (k(1) << 21) | k(2)
     };
-    let mut cells: Vec<(u64, u32)> = particles.iter().enumerate().map(|(i, p)| (key(&p.position, [0; 3]), i as u32)).collect();
+    let mut cells: Vec<(u64, u32)> = particles
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(&p.position, [0; 3]), i as u32))
+        .collect();
     cells.sort_unstable();
     for (i, p) in particles.iter().enumerate() {
         for d in 0..27i64 {
@@ -700,11 +707,20 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
                 let q = &particles[j];
                 let reach = p.shape.bounding_radius() + q.shape.bounding_radius();
                 let dist = (p.position - q.position).norm();
-                let tolerance = START_OVERLAP_TOLERANCE * p.shape.bounding_radius().min(q.shape.bounding_radius());
+                let tolerance = START_OVERLAP_TOLERANCE
+                    * p.shape.bounding_radius().min(q.shape.bounding_radius());
                 if dist < reach - tolerance {
                     return Err(SceneError::new(
-                        format!("particles {i} and {j} (in the order listed, generated ones included)"),
-                        format!("start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})", reach - dist, p.position.x, p.position.y, p.position.z),
+                        format!(
+                            "particles {i} and {j} (in the order listed, generated ones included)"
+                        ),
+                        format!(
+                            "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
+                            reach - dist,
+                            p.position.x,
+                            p.position.y,
+                            p.position.z
+                        ),
                         "move them apart: particles must not touch at the start",
                     ));
                 }
@@ -718,10 +734,17 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
             for e in &w.elements {
                 let d = e.distance(&p.position);
                 if d < r * (1.0 - START_OVERLAP_TOLERANCE) {
-                    let what = if d < 0.0 { "starts outside" } else { "starts overlapping" };
+                    let what = if d < 0.0 {
+                        "starts outside"
+                    } else {
+                        "starts overlapping"
+                    };
                     return Err(SceneError::new(
                         format!("particle {i} (in the order listed, generated ones included)"),
-                        format!("{what} wall {} at ({:.4}, {:.4}, {:.4})", w.name, p.position.x, p.position.y, p.position.z),
+                        format!(
+                            "{what} wall {} at ({:.4}, {:.4}, {:.4})",
+                            w.name, p.position.x, p.position.y, p.position.z
+                        ),
                         "move the particle inside the walls, clear of them by its radius",
                     ));
                 }
@@ -761,8 +784,8 @@ fn check_time_step(
             contact_time(wall.normal_stiffness(ma), ma, e),
             format!("'{}' on a wall", materials.materials[a].name),
         );
-        for b in a..materials.len() {
-            let Some(mb) = lightest[b] else { continue };
+        for (b, mb) in lightest.iter().enumerate().skip(a) {
+            let Some(mb) = *mb else { continue };
             let pair = materials.pair(a, b);
             let m_eff = ma * mb / (ma + mb);
             let e_pair = 0.5 * (e + materials.materials[b].restitution);

@@ -54,6 +54,7 @@ pub struct Laws<R: Real> {
     walls: Vec<PairLaw<R>>,
     tangential: TangentialModel,
     dt: R,
+    inv_dt: R,
     pub gravity: Vector3<R>,
 }
 
@@ -80,6 +81,7 @@ impl<R: Real> Laws<R> {
                 .collect(),
             tangential,
             dt: R::of(dt),
+            inv_dt: R::of(1.0 / dt),
             gravity,
         }
     }
@@ -109,6 +111,7 @@ impl<R: Real> Laws<R> {
             tangential,
             rolling_friction: p.rolling_friction,
             dt: self.dt,
+            inv_dt: self.inv_dt,
         }
     }
 }

@@ -201,7 +201,8 @@ impl<R: Real> CpuBackend<R> {
         // Energy scale: kinetic energy plus the weight of the particles over their height
         // span and a few radii (so that a single resting particle still has a scale).
         let g = self.model.gravity.norm();
-        let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
+        let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) =
+            (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
         for p in &self.particles {
             let h = self.potential_energy(p) / p.mass.to_f64();
             lo = lo.min(h);
@@ -402,7 +403,7 @@ impl<R: Real> CpuBackend<R> {
         self.times.integrate += t4.elapsed();
         let t5 = Instant::now();
         self.check_overlap()?;
-        if self.steps % ENERGY_CHECK_EVERY == 0 {
+        if self.steps.is_multiple_of(ENERGY_CHECK_EVERY) {
             self.check_energy()?;
         }
         self.times.checks += t5.elapsed();

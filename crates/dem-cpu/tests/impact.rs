@@ -25,19 +25,18 @@ fn impact(e: f64, dt: f64, on_wall: bool) -> (Measured, Impact, f64) {
     let v0 = 0.5;
     let mut s = Setup::new(dt, material(e, 0.0));
     let gap = 0.0;
-    let rel_speed;
-    if on_wall {
+    let rel_speed = if on_wall {
         s.walls.push(floor());
         s.particles
             .push(sphere([0.0, 0.0, R + gap], [0.0, 0.0, -v0], [0.0; 3]));
-        rel_speed = v0;
+        v0
     } else {
         s.particles
             .push(sphere([-R - gap, 0.0, 0.0], [v0, 0.0, 0.0], [0.0; 3]));
         s.particles
             .push(sphere([R + gap, 0.0, 0.0], [-v0, 0.0, 0.0], [0.0; 3]));
-        rel_speed = 2.0 * v0;
-    }
+        2.0 * v0
+    };
     let m_eff = if on_wall { mass() } else { mass() / 2.0 };
     let closed = Impact::new(K, m_eff, e);
     let mut b = s.backend();

@@ -112,9 +112,12 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     println!("wall_s                 {wall:.3}");
     println!("particle_steps_per_s   {rate:.4e}");
     println!("per_thread             {:.4e}", rate / threads as f64);
+    // Contacts are counted once (a pair once, a wall touch once); LIGGGHTS'
+    // contact/atom counts a pair at each of its particles, about twice this.
     println!(
-        "contacts_per_particle  {:.3}",
-        after.contacts as f64 / args.n as f64
+        "contacts_per_particle  {:.3} counted once ({:.2} seen from each particle)",
+        after.contacts as f64 / args.n as f64,
+        2.0 * after.contacts as f64 / args.n as f64
     );
     println!(
         "kinetic_energy_j       {:.3e} -> {:.3e}",

@@ -190,7 +190,7 @@ fn drive(
                   step: u64|
      -> Result<(), std::io::Error> {
         let s = backend.query(Fields::NONE).summary;
-        if step % output_every == 0 || step == total_steps {
+        if step.is_multiple_of(output_every) || step == total_steps {
             let frac = if fill_mass > 0.0 {
                 s.discharged_mass / fill_mass
             } else {
@@ -203,7 +203,7 @@ fn drive(
             )?;
         }
         if let Some(t) = &mut w.trace {
-            if step % trace_every == 0 || step == total_steps {
+            if step.is_multiple_of(trace_every) || step == total_steps {
                 let st = backend.query(Fields::MOTION);
                 for k in 0..st.ids.len() {
                     let (p, v, o, q) = (
