@@ -99,7 +99,42 @@ pub struct CpuBackend<R: Real = f64> {
 }
 
 impl<R: Real> CpuBackend<R> {
+    /// A backend over a copy of the model's particles.
     pub fn new(model: &Model, options: CpuOptions) -> Result<Self, SceneError> {
+        let mut backend = Self::without_particles(model, options, model.max_radius())?;
+        backend.reset(Start::Scene(model))?;
+        Ok(backend)
+    }
+
+    /// A backend that takes the model's particles instead of copying them: the
+    /// list is converted from its end in chunks, each chunk's memory released as
+    /// it goes, so that a large run never holds both forms of its particles
+    /// (docs/BENCHMARKS.md, "Memory per sphere"). `reset(Start::Scene(..))`
+    /// needs a model that still has its particles.
+    pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, SceneError> {
+        let max_radius = model.max_radius();
+        let inits = std::mem::take(&mut model.particles);
+        let mut backend = Self::without_particles(&model, options, max_radius)?;
+        let mut particles = Vec::with_capacity(inits.len());
+        let mut inits = inits;
+        const CHUNK: usize = 1 << 16;
+        while !inits.is_empty() {
+            let from = inits.len().saturating_sub(CHUNK);
+            particles.extend(inits[from..].iter().rev().map(Particle::from_init));
+            inits.truncate(from);
+            inits.shrink_to_fit();
+        }
+        particles.reverse();
+        backend.set_particles(particles, 0);
+        Ok(backend)
+    }
+
+    /// `max_radius` sizes the Verlet skin (the model may no longer hold its particles).
+    fn without_particles(
+        model: &Model,
+        options: CpuOptions,
+        max_radius: f64,
+    ) -> Result<Self, SceneError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
             .build()
@@ -119,8 +154,8 @@ impl<R: Real> CpuBackend<R> {
             model.time_step,
             gravity,
         );
-        let skin = R::of(options.skin * 2.0 * model.max_radius());
-        let mut backend = Self {
+        let skin = R::of(options.skin * 2.0 * max_radius);
+        Ok(Self {
             model: model.without_particles(),
             options,
             pool,
@@ -138,9 +173,7 @@ impl<R: Real> CpuBackend<R> {
             energy_ceiling: 0.0,
             energy_scale: 0.0,
             times: StageTimes::default(),
-        };
-        backend.reset(Start::Scene(model))?;
-        Ok(backend)
+        })
     }
 
     pub fn time(&self) -> f64 {

@@ -88,8 +88,8 @@ fn one_and_two_threads_give_the_same_bits() {
     }
 }
 
-#[test]
-fn a_sphere_resting_on_the_shared_edge_of_two_triangles_feels_one_contact() {
+/// A 20 cm square floor made of two triangles sharing the diagonal x = y, under gravity.
+fn on_two_triangles() -> Setup {
     let mut s = Setup::new(1e-5, material(0.3, 0.3));
     s.gravity = [0.0, 0.0, -9.81];
     s.walls = vec![Wall {
@@ -105,6 +105,12 @@ fn a_sphere_resting_on_the_shared_edge_of_two_triangles_feels_one_contact() {
         },
         removed_at: None,
     }];
+    s
+}
+
+#[test]
+fn a_sphere_resting_on_the_shared_edge_of_two_triangles_feels_one_contact() {
+    let mut s = on_two_triangles();
     // On the diagonal x = y, the shared edge.
     s.particles
         .push(sphere([0.02, 0.02, R], [0.0; 3], [0.0; 3]));
@@ -125,21 +131,7 @@ fn a_sphere_resting_on_the_shared_edge_of_two_triangles_feels_one_contact() {
 fn a_sphere_rolls_across_a_mesh_seam_without_a_kick() {
     // Rolling straight over the shared diagonal must not change its speed (a doubled
     // contact would bounce it up and brake it).
-    let mut s = Setup::new(1e-5, material(0.3, 0.3));
-    s.gravity = [0.0, 0.0, -9.81];
-    s.walls = vec![Wall {
-        name: "mesh".into(),
-        shape: WallShape::Mesh {
-            vertices: vec![
-                [-0.1, -0.1, 0.0],
-                [0.1, -0.1, 0.0],
-                [0.1, 0.1, 0.0],
-                [-0.1, 0.1, 0.0],
-            ],
-            triangles: vec![[0, 1, 2], [0, 2, 3]],
-        },
-        removed_at: None,
-    }];
+    let mut s = on_two_triangles();
     let v0 = 0.2;
     s.particles.push(sphere(
         [-0.01, 0.0, R - mass() * 9.81 / K],
@@ -223,4 +215,27 @@ fn the_f32_path_follows_the_f64_reference_through_an_impact() {
     let (va, vb) = (sa.velocities[0][2], sb.velocities[0][2]);
     assert!(va > 0.2, "rebounding: {va}");
     assert!((va - vb).abs() < 1e-4 * va, "rebound speed {va} vs {vb}");
+}
+
+#[test]
+fn a_backend_that_takes_the_particles_equals_one_that_copies_them() {
+    let s = pile(TangentialModel::StickSlip);
+    let model = s.model();
+    let options = CpuOptions {
+        threads: 1,
+        ..Default::default()
+    };
+    let mut copied = CpuBackend::<f64>::new(&model, options).unwrap();
+    let mut taken = CpuBackend::<f64>::from_model(model, options).unwrap();
+    assert_eq!(copied.query(Fields::ALL), taken.query(Fields::ALL));
+    copied.step(500).unwrap();
+    taken.step(500).unwrap();
+    assert_eq!(copied.query(Fields::ALL), taken.query(Fields::ALL));
+    // Same skin, so the same list rebuilds (the skin changes speed, never results).
+    assert!(
+        copied.list_builds() < 100,
+        "{} rebuilds in 500 steps",
+        copied.list_builds()
+    );
+    assert_eq!(copied.list_builds(), taken.list_builds());
 }

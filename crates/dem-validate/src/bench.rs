@@ -57,19 +57,18 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         skin: args.skin,
     };
     let rss_start = peak_rss().unwrap_or(0);
-    let mut timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
+    let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
     let settle_steps = (args.settle / DT).round() as u64;
-    let mut sim = CpuBackend::<R>::new(&timed_model, options)?;
-    if settle_steps > 0 {
+    let mut sim = if settle_steps > 0 {
         eprintln!(
             "settling {} spheres for {} s ({} steps, e = 0.1)...",
             args.n, args.settle, settle_steps
         );
         let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
-        let mut settling = CpuBackend::<R>::new(
-            &settle_model,
+        let mut settling = CpuBackend::<R>::from_model(
+            settle_model,
             CpuOptions {
                 threads: 0,
                 ..options
@@ -78,11 +77,16 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         settling
             .step(settle_steps)
             .map_err(|e| Failure::Stopped(e.to_string()))?;
-        sim.reset(Start::Saved(&timed_model, &settling.query(Fields::MOTION)))?;
-    }
+        let settled = settling.query(Fields::MOTION);
+        drop(settling);
+        let mut sim = CpuBackend::<R>::new(&timed_model, options)?;
+        sim.reset(Start::Saved(&timed_model, &settled))?;
+        sim
+    } else {
+        // Memory runs: the backend takes the model's particles (one copy at the peak).
+        CpuBackend::<R>::from_model(timed_model, options)?
+    };
     let settle_wall = t0.elapsed().as_secs_f64();
-    // The backend holds the particles; the model's list is no longer needed.
-    timed_model.particles = Vec::new();
     // Warm-up: the restart's first steps rebuild lists and touch all memory.
     sim.step(100).map_err(|e| Failure::Stopped(e.to_string()))?;
     let before = sim.query(Fields::NONE).summary;

@@ -100,18 +100,19 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
         threads: args.threads,
         skin: args.skin,
     };
+    // The backend takes the particles; keep what the report needs.
+    let (count, mass) = (model.particles.len(), model.total_mass());
+    let scene = model.without_particles();
     let mut backend: Box<dyn Backend> = match (args.backend, args.precision) {
         (BackendChoice::Gpu, _) => {
             return Err(Failure::BadInput(
                 "--backend gpu: the GPU backend is not built yet (it is planned, issue 4)\n  fix: use --backend cpu".into(),
             ))
         }
-        (BackendChoice::Cpu, Precision::F64) => Box::new(CpuBackend::<f64>::new(&model, options)?),
-        (BackendChoice::Cpu, Precision::F32) => Box::new(CpuBackend::<f32>::new(&model, options)?),
+        (BackendChoice::Cpu, Precision::F64) => Box::new(CpuBackend::<f64>::from_model(model, options)?),
+        (BackendChoice::Cpu, Precision::F32) => Box::new(CpuBackend::<f32>::from_model(model, options)?),
     };
-    // The backend holds the particles now; keep what the report needs, free the rest.
-    let (count, mass) = (model.particles.len(), model.total_mass());
-    model.particles = Vec::new();
+    let model = scene;
     let out = args.out.clone().unwrap_or_else(|| default_out(&model.name));
     std::fs::create_dir_all(&out).map_err(|e| io_failure(&out, e))?;
     drive(backend.as_mut(), &model, (count, mass), &out, &args)
