@@ -113,10 +113,9 @@ impl<R: Real> CpuBackend<R> {
     /// needs a model that still has its particles.
     pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, SceneError> {
         let max_radius = model.max_radius();
-        let inits = std::mem::take(&mut model.particles);
+        let mut inits = std::mem::take(&mut model.particles);
         let mut backend = Self::without_particles(&model, options, max_radius)?;
         let mut particles = Vec::with_capacity(inits.len());
-        let mut inits = inits;
         const CHUNK: usize = 1 << 16;
         while !inits.is_empty() {
             let from = inits.len().saturating_sub(CHUNK);
