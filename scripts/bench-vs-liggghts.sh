@@ -5,7 +5,7 @@
 # d = 10 mm, laterally periodic, hooke with tangential history); ours runs the lab
 # bead bed of dem_core::bed (d = 8 mm, walls, stick-slip). Both are about 18
 # diameters deep with about 5 contacts per particle. Prints particle-steps per
-# second and the ratio. Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000]
+# second and the ratios, for our default gather and for --pairs-once. Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 anchor="$root/../shared/anchors/liggghts"
@@ -26,11 +26,15 @@ loop_rate() { # N STEPS -> particle-steps per second from LIGGGHTS' Loop time
   (cd "$work" && liggghts -in bench.in -var N "$1" -var steps "$2" -log none) \
     | awk -v n="$1" -v s="$2" '/^Loop time/ {printf "%.4e", n*s/$4}'
 }
-printf "%-8s %-8s %-14s %-14s %s\n" N steps LIGGGHTS dem-cpu ratio
+ours_rate() { # N STEPS [FLAGS] -> particle-steps per second of dem-validate bench, one thread
+  "$ours" bench --n "$1" --steps "$2" --threads 1 ${3:-} 2>/dev/null | awk '/^particle_steps_per_s/ {print $2}'
+}
+printf "%-8s %-8s %-12s %-14s %-6s %-16s %s\n" N steps LIGGGHTS "dem-cpu gather" ratio "dem-cpu pairs-once" ratio
 for pair in "2000 $steps_small" "20000 $steps_large"; do
   set -- $pair
   l=$(loop_rate "$1" "$2")
-  o=$("$ours" bench --n "$1" --steps "$2" --threads 1 2>/dev/null | awk '/^particle_steps_per_s/ {print $2}')
-  printf "%-8s %-8s %-14s %-14s %.2f\n" "$1" "$2" "$l" "$o" "$(python3 -c "print($o/$l)")"
+  g=$(ours_rate "$1" "$2")
+  p=$(ours_rate "$1" "$2" --pairs-once)
+  printf "%-8s %-8s %-12s %-14s %-6.2f %-16s %.2f\n" "$1" "$2" "$l" "$g" "$(python3 -c "print($g/$l)")" "$p" "$(python3 -c "print($p/$l)")"
 done
 echo "load average: $(cut -d' ' -f1-3 /proc/loadavg)"

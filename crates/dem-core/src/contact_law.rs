@@ -83,6 +83,13 @@ pub enum TangentialModel {
     },
 }
 
+impl TangentialModel {
+    /// Whether contacts carry a spring from step to step.
+    pub fn has_history(&self) -> bool {
+        matches!(self, TangentialModel::CundallStrack { .. })
+    }
+}
+
 /// Coefficients of one contact, with the pair's effective mass folded in.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactLaw<R: Real> {

@@ -22,7 +22,7 @@ pub type Springs<R> = Vec<(SpringKey, Vector3<R>)>;
 
 /// Pair coefficients in the backend's type, with K_n = fixed + per_mass * m_eff.
 #[derive(Clone, Copy, Debug)]
-struct PairLaw<R: Real> {
+pub struct PairLaw<R: Real> {
     kn_fixed: R,
     kn_per_mass: R,
     two_zeta: R,
@@ -90,8 +90,14 @@ impl<R: Real> Laws<R> {
         matches!(self.tangential, TangentialModel::CundallStrack { .. })
     }
 
+    /// Coefficients of a particle-particle pair of these materials.
     #[inline(always)]
-    fn resolve(&self, p: &PairLaw<R>, m_eff: R) -> ContactLaw<R> {
+    pub fn pair(&self, a: u32, b: u32) -> &PairLaw<R> {
+        &self.pairs[a as usize * self.materials + b as usize]
+    }
+
+    #[inline(always)]
+    pub fn resolve(&self, p: &PairLaw<R>, m_eff: R) -> ContactLaw<R> {
         let kn = p.kn_fixed + p.kn_per_mass * m_eff;
         let cn = p.two_zeta * (kn * m_eff).sqrt();
         let tangential = match self.tangential {
@@ -154,6 +160,32 @@ pub struct Gathered<R: Real> {
     pub deepest: Deepest,
 }
 
+/// A particle's springs while its force is summed: those of the last step,
+/// and this step's as they are built (written back at the end).
+pub struct SpringSwap<R: Real> {
+    old: Springs<R>,
+    new: Springs<R>,
+}
+
+impl<R: Real> SpringSwap<R> {
+    fn take(springs: &mut Springs<R>) -> Self {
+        let old = std::mem::take(springs);
+        let new = Vec::with_capacity(old.len() + 2);
+        Self { old, new }
+    }
+
+    /// The spring of contact `key`: last step's, or a new one at zero.
+    fn slot(&mut self, key: SpringKey) -> &mut Vector3<R> {
+        let xi = self
+            .old
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or(Vector3::zeros(), |s| s.1);
+        self.new.push((key, xi));
+        &mut self.new.last_mut().expect("just pushed").1
+    }
+}
+
 /// Sums the forces and torques on particle `i` at `time`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -168,25 +200,12 @@ pub fn gather<R: Real>(
     touches: &mut Vec<WallTouch<R>>,
 ) -> Gathered<R> {
     let me = &particles[i];
-    let body = me.body();
-    let mut force = laws.gravity * me.mass;
-    let mut torque = Vector3::zeros();
-    let mut contacts = 0;
-    let mut deepest = Deepest::NONE;
-    // Springs of this step, built from those of the last; written back at the end.
-    let old: Springs<R> = match springs.as_deref_mut() {
-        Some(s) => std::mem::take(s),
-        None => Vec::new(),
-    };
-    let mut new: Springs<R> = Vec::with_capacity(if springs.is_some() { old.len() + 2 } else { 0 });
-    let spring_for = |key: SpringKey, new: &mut Springs<R>| -> Option<usize> {
-        springs.as_ref()?;
-        let xi = old
-            .iter()
-            .find(|(k, _)| *k == key)
-            .map_or(Vector3::zeros(), |s| s.1);
-        new.push((key, xi));
-        Some(new.len() - 1)
+    let mut swap = springs.as_deref_mut().map(SpringSwap::take);
+    let mut sum = Gathered {
+        force: laws.gravity * me.mass,
+        torque: Vector3::zeros(),
+        contacts: 0,
+        deepest: Deepest::NONE,
     };
 
     for &j in lists.particles.of(i) {
@@ -201,66 +220,70 @@ pub fn gather<R: Real>(
             continue;
         };
         let m_eff = effective_mass(a.mass, Some(b.mass));
-        let pair = &laws.pairs[a.material as usize * laws.materials + b.material as usize];
-        let law = laws.resolve(pair, m_eff);
-        let slot = spring_for(other.id as u64, &mut new);
-        let (ba, bb) = (a.body(), b.body());
-        let f = contact_force(
-            &geo,
-            &ba,
-            Some(&bb),
-            m_eff,
-            &law,
-            slot.map(|s| &mut new[s].1),
-        );
+        let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
+        let spring = swap.as_mut().map(|w| w.slot(other.id as u64));
+        let f = contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring);
         if mine {
-            force += f.force_on_a;
-            torque += f.torque_on_a;
-            contacts += 1;
-            let ratio = (geo.overlap / a.radius.min(b.radius)).to_f64();
-            deepest = deepest.max(Deepest {
-                ratio,
+            sum.force += f.force_on_a;
+            sum.torque += f.torque_on_a;
+            sum.contacts += 1;
+            sum.deepest = sum.deepest.max(Deepest {
+                ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
                 a: a.id,
                 b: Some(b.id),
                 element: 0,
             });
         } else {
-            force -= f.force_on_a;
-            torque += f.torque_on_b;
+            sum.force -= f.force_on_a;
+            sum.torque += f.torque_on_b;
         }
     }
 
-    walls.contacts(&me.pos, me.radius, lists.walls.of(i), time, touches);
+    add_walls(
+        &mut sum,
+        me,
+        lists.walls.of(i),
+        walls,
+        laws,
+        time,
+        swap.as_mut(),
+        touches,
+    );
+    if let (Some(s), Some(w)) = (springs, swap) {
+        *s = w.new;
+    }
+    sum
+}
+
+/// Adds particle `me`'s wall contacts to `sum`, one by one after its particle
+/// contacts (the gather and the pair-once sum both call this, so the two add
+/// the same numbers in the same order).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn add_walls<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    near: &[u32],
+    walls: &Walls<R>,
+    laws: &Laws<R>,
+    time: f64,
+    mut swap: Option<&mut SpringSwap<R>>,
+    touches: &mut Vec<WallTouch<R>>,
+) {
+    walls.contacts(&me.pos, me.radius, near, time, touches);
+    let body = me.body();
     for t in touches.iter() {
-        let pair = &laws.walls[me.material as usize];
-        let law = laws.resolve(pair, me.mass);
-        let slot = spring_for(WALL_KEY | t.element as u64, &mut new);
-        let f = contact_force(
-            &t.geo,
-            &body,
-            None,
-            me.mass,
-            &law,
-            slot.map(|s| &mut new[s].1),
-        );
-        force += f.force_on_a;
-        torque += f.torque_on_a;
-        contacts += 1;
-        deepest = deepest.max(Deepest {
+        let law = laws.resolve(&laws.walls[me.material as usize], me.mass);
+        let spring = swap.as_mut().map(|w| w.slot(WALL_KEY | t.element as u64));
+        let f = contact_force(&t.geo, &body, None, me.mass, &law, spring);
+        sum.force += f.force_on_a;
+        sum.torque += f.torque_on_a;
+        sum.contacts += 1;
+        sum.deepest = sum.deepest.max(Deepest {
             ratio: (t.geo.overlap / me.radius).to_f64(),
             a: me.id,
             b: None,
             element: t.element,
         });
-    }
-
-    if let Some(s) = springs {
-        *s = new;
-    }
-    Gathered {
-        force,
-        torque,
-        contacts,
-        deepest,
     }
 }

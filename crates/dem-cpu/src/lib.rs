@@ -27,6 +27,7 @@
 
 mod forces;
 mod neighbors;
+mod pairs;
 mod particles;
 mod walls;
 
@@ -38,6 +39,7 @@ use dem_core::real::{vec_of, vec_to_f64, Real};
 use forces::{gather, Deepest, Laws, Springs};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use neighbors::NeighborList;
+use pairs::PairBuffer;
 use particles::Particle;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -50,6 +52,10 @@ pub struct CpuOptions {
     pub threads: usize,
     /// Verlet skin as a fraction of the largest particle diameter.
     pub skin: f64,
+    /// Evaluate each pair once into a buffer (80 bytes per listed pair: 2 to 3
+    /// times the memory) instead of from both sides; the same results to the bit. Stick-slip
+    /// scenes only: a Cundall-Strack scene ignores it.
+    pub pairs_once: bool,
 }
 
 impl Default for CpuOptions {
@@ -57,6 +63,7 @@ impl Default for CpuOptions {
         Self {
             threads: 0,
             skin: DEFAULT_SKIN,
+            pairs_once: false,
         }
     }
 }
@@ -88,6 +95,8 @@ pub struct CpuBackend<R: Real = f64> {
     torque: Vec<Vector3<R>>,
     springs: Option<Vec<Springs<R>>>,
     lists: NeighborList<R>,
+    /// Present in pair-once mode.
+    pairs: Option<PairBuffer<R>>,
     steps: u64,
     contacts: usize,
     deepest: Deepest,
@@ -165,6 +174,8 @@ impl<R: Real> CpuBackend<R> {
             torque: Vec::new(),
             springs: None,
             lists: NeighborList::new(skin),
+            pairs: (options.pairs_once && !model.contact.tangential.has_history())
+                .then(PairBuffer::default),
             steps: 0,
             contacts: 0,
             deepest: Deepest::NONE,
@@ -197,6 +208,7 @@ impl<R: Real> CpuBackend<R> {
         let n = self.particles.len();
         n * (std::mem::size_of::<Particle<R>>() + 2 * std::mem::size_of::<Vector3<R>>())
             + self.lists.bytes()
+            + self.pairs.as_ref().map_or(0, |p| p.bytes())
             + self.springs.as_ref().map_or(0, |s| {
                 s.iter()
                     .map(|v| 24 + v.capacity() * std::mem::size_of::<(u64, Vector3<R>)>())
@@ -226,9 +238,7 @@ impl<R: Real> CpuBackend<R> {
         self.discharges.clear();
         self.times = StageTimes::default();
         self.lists.builds = 0;
-        self.pool.install(|| {
-            self.lists.rebuild(&self.particles, &self.walls);
-        });
+        self.rebuild_lists();
         self.compute_forces();
         // Energy scale: kinetic energy plus the weight of the particles over their height
         // span and a few radii (so that a single resting particle still has a scale).
@@ -247,7 +257,18 @@ impl<R: Real> CpuBackend<R> {
         self.energy_ceiling = self.mechanical_energy();
     }
 
+    fn rebuild_lists(&mut self) {
+        self.pool
+            .install(|| self.lists.rebuild(&self.particles, &self.walls));
+        if let Some(pairs) = &mut self.pairs {
+            pairs.rebuild(&self.particles, &self.lists);
+        }
+    }
+
     fn compute_forces(&mut self) {
+        if self.pairs.is_some() {
+            return self.compute_forces_pairs_once();
+        }
         let time = self.time();
         let (particles, lists, walls, laws) =
             (&self.particles, &self.lists, &self.walls, &self.laws);
@@ -279,6 +300,31 @@ impl<R: Real> CpuBackend<R> {
         });
         self.contacts = contacts;
         self.deepest = deepest;
+    }
+
+    /// The force stage in pair-once mode: every pair once, then each particle's sum.
+    fn compute_forces_pairs_once(&mut self) {
+        let time = self.time();
+        let pairs = self.pairs.as_mut().expect("pair-once mode");
+        let (particles, lists, walls, laws) =
+            (&self.particles, &self.lists, &self.walls, &self.laws);
+        let (pair_contacts, pair_deepest) = self.pool.install(|| pairs.evaluate(particles, laws));
+        let pairs = &*pairs;
+        let (wall_contacts, wall_deepest) = self.pool.install(|| {
+            self.force
+                .par_iter_mut()
+                .zip(self.torque.par_iter_mut())
+                .enumerate()
+                .map_init(Vec::new, |touches, (i, (f, t))| {
+                    let g = pairs.sum(i, particles, lists, walls, laws, time, touches);
+                    *f = g.force;
+                    *t = g.torque;
+                    (g.contacts as usize, g.deepest)
+                })
+                .reduce(|| (0, Deepest::NONE), |a, b| (a.0 + b.0, a.1.max(b.1)))
+        });
+        self.contacts = pair_contacts + wall_contacts;
+        self.deepest = pair_deepest.max(wall_deepest);
     }
 
     fn half_kicks(&mut self) {
@@ -423,8 +469,7 @@ impl<R: Real> CpuBackend<R> {
         let t2 = Instant::now();
         self.times.sinks += t2 - t1;
         if removed || self.pool.install(|| self.lists.stale(&self.particles)) {
-            self.pool
-                .install(|| self.lists.rebuild(&self.particles, &self.walls));
+            self.rebuild_lists();
         }
         let t3 = Instant::now();
         self.times.neighbors += t3 - t2;
@@ -446,10 +491,15 @@ impl<R: Real> CpuBackend<R> {
 impl<R: Real> Backend for CpuBackend<R> {
     fn describe(&self) -> String {
         format!(
-            "cpu ({}, {} threads, skin {} d)",
+            "cpu ({}, {} threads, skin {} d{})",
             std::any::type_name::<R>(),
             self.pool.current_num_threads(),
-            self.options.skin
+            self.options.skin,
+            if self.pairs.is_some() {
+                ", pairs once"
+            } else {
+                ""
+            }
         )
     }
 

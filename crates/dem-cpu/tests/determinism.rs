@@ -239,3 +239,29 @@ fn a_backend_that_takes_the_particles_equals_one_that_copies_them() {
     );
     assert_eq!(copied.list_builds(), taken.list_builds());
 }
+
+#[test]
+fn pair_once_evaluation_gives_the_same_bits_as_the_gather() {
+    // The same numbers added in the same order: bitwise equal, for 1 and 2 threads.
+    let s = pile(TangentialModel::StickSlip);
+    let model = s.model();
+    let run = |pairs_once: bool, threads: usize| {
+        let options = CpuOptions {
+            threads,
+            pairs_once,
+            ..Default::default()
+        };
+        let mut b = CpuBackend::<f64>::new(&model, options).unwrap();
+        assert_eq!(b.describe().contains("pairs once"), pairs_once);
+        b.step(10_000).unwrap(); // 0.1 s: the pour has landed and piled up
+        (b.query(Fields::ALL), b.list_builds())
+    };
+    let gather = run(false, 1);
+    assert!(
+        gather.0.summary.contacts > 200,
+        "the pile is in contact: {}",
+        gather.0.summary.contacts
+    );
+    assert_eq!(gather, run(true, 1));
+    assert_eq!(gather, run(true, 2));
+}

@@ -29,6 +29,10 @@ pub struct BenchArgs {
     pub settle: f64,
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
+    /// Evaluate each contact once into a buffer instead of from both sides: the same
+    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only).
+    #[arg(long)]
+    pub pairs_once: bool,
 }
 
 /// Peak resident memory of this process so far, bytes (Linux).
@@ -55,6 +59,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
+        pairs_once: args.pairs_once,
     };
     let rss_start = peak_rss().unwrap_or(0);
     let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;

@@ -37,6 +37,10 @@ pub struct RunArgs {
     /// Floating-point type of the CPU backend.
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
+    /// Evaluate each contact once into a buffer instead of from both sides: the same
+    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only).
+    #[arg(long)]
+    pub pairs_once: bool,
     /// Also write particle trajectories (trace.csv) at the scene's trace interval.
     #[arg(long)]
     pub trace: bool,
@@ -99,6 +103,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
+        pairs_once: args.pairs_once,
     };
     // The backend takes the particles; keep what the report needs.
     let (count, mass) = (model.particles.len(), model.total_mass());
