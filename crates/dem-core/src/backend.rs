@@ -95,8 +95,10 @@ pub struct Discharge {
 pub enum Start<'a> {
     /// The model's own initial particles, at t = 0.
     Scene(&'a Model),
-    /// A state saved by `query(Fields::MOTION)` of a run of the same model.
-    /// Tangential spring history is not part of a `State` and starts at zero.
+    /// A state saved by `query(Fields::MOTION)` of a run of the same model
+    /// (which must still hold its particles: their sizes and materials come
+    /// from it). Tangential spring history is not part of a `State` and starts
+    /// at zero; the discharge log starts empty.
     Saved(&'a Model, &'a State),
 }
 

@@ -33,8 +33,6 @@ pub struct ParticleInit {
 pub struct ModelWall {
     pub name: String,
     pub elements: Vec<WallElement<f64>>,
-    /// A mesh's elements share edges: contacts are de-duplicated per wall.
-    pub is_mesh: bool,
     pub removed_at: Option<f64>,
 }
 
@@ -363,7 +361,7 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
     }
     let vecs =
         |vs: &[Vec3]| -> Vec<Vector3<f64>> { vs.iter().map(|v| Vector3::from(*v)).collect() };
-    let (elements, is_mesh) = match &w.shape {
+    let elements = match &w.shape {
         WallShape::Plane { point, normal } => {
             let n = Vector3::from(*normal);
             if !(finite3(point) && n.norm() > 0.0 && n.norm().is_finite()) {
@@ -373,18 +371,15 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
                     "e.g. Plane(point: (0, 0, 0), normal: (0, 0, 1))",
                 ));
             }
-            (
-                vec![WallElement::Plane {
-                    point: Vector3::from(*point),
-                    normal: n.normalize(),
-                }],
-                false,
-            )
+            vec![WallElement::Plane {
+                point: Vector3::from(*point),
+                normal: n.normalize(),
+            }]
         }
         WallShape::Polygon { vertices } => {
             let vs = vecs(vertices);
             check_polygon(&format!("{name}.shape.vertices"), &vs)?;
-            (vec![WallElement::polygon(vs).expect("checked")], false)
+            vec![WallElement::polygon(vs).expect("checked")]
         }
         WallShape::Mesh {
             vertices,
@@ -418,13 +413,12 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
                 check_polygon(&at, &corners)?;
                 elements.push(WallElement::polygon(corners).expect("checked"));
             }
-            (elements, true)
+            elements
         }
     };
     Ok(ModelWall {
         name,
         elements,
-        is_mesh,
         removed_at: w.removed_at,
     })
 }

@@ -118,8 +118,8 @@ impl<R: Real> CpuBackend<R> {
     /// A backend that takes the model's particles instead of copying them: the
     /// list is converted from its end in chunks, each chunk's memory released as
     /// it goes, so that a large run never holds both forms of its particles
-    /// (docs/BENCHMARKS.md, "Memory per sphere"). `reset(Start::Scene(..))`
-    /// needs a model that still has its particles.
+    /// (docs/BENCHMARKS.md, "Memory per sphere"). A later `reset` needs a model
+    /// that still has its particles (`model()` of this backend has none).
     pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, SceneError> {
         let max_radius = model.max_radius();
         let mut inits = std::mem::take(&mut model.particles);
@@ -162,6 +162,13 @@ impl<R: Real> CpuBackend<R> {
             model.time_step,
             gravity,
         );
+        if !(options.skin.is_finite() && options.skin >= 0.0) {
+            return Err(SceneError::new(
+                "skin",
+                format!("{} is not a fraction of the diameter", options.skin),
+                "give a skin of zero or more, e.g. 0.1",
+            ));
+        }
         let skin = R::of(options.skin * 2.0 * max_radius);
         Ok(Self {
             model: model.without_particles(),
@@ -327,14 +334,15 @@ impl<R: Real> CpuBackend<R> {
         self.deepest = pair_deepest.max(wall_deepest);
     }
 
-    fn half_kicks(&mut self) {
+    /// Half kicks, and report the first particle whose velocity is no longer finite.
+    fn half_kicks(&mut self) -> Option<u32> {
         let half_dt = R::of(0.5 * self.model.time_step);
         let (force, torque) = (&self.force, &self.torque);
         self.pool.install(|| {
             self.particles
                 .par_iter_mut()
                 .zip(force.par_iter().zip(torque.par_iter()))
-                .for_each(|(p, (f, t))| {
+                .filter_map(|(p, (f, t))| {
                     half_kick(
                         &mut p.vel,
                         &mut p.omega,
@@ -344,8 +352,21 @@ impl<R: Real> CpuBackend<R> {
                         R::one() / p.inertia,
                         half_dt,
                     );
+                    let finite = p.vel.iter().chain(p.omega.iter()).all(|c| c.is_finite());
+                    (!finite).then_some(p.id)
                 })
-        });
+                .min()
+        })
+    }
+
+    fn non_finite(&self, id: u32) -> RunError {
+        self.run_error(
+            format!("particle {id} has a non-finite position or velocity"),
+            format!(
+                "the integration blew up: lower time_step (now {:e} s)",
+                self.model.time_step
+            ),
+        )
     }
 
     /// Drift, and report the first particle whose state is no longer finite.
@@ -451,19 +472,14 @@ impl<R: Real> CpuBackend<R> {
     /// One velocity-Verlet step: the step loop, stage by stage.
     fn step_once(&mut self) -> Result<(), RunError> {
         let t0 = Instant::now();
+        // The first half kick uses forces already checked finite (the second kick's check).
         self.half_kicks();
         let bad = self.drifts();
         self.steps += 1;
         let t1 = Instant::now();
         self.times.integrate += t1 - t0;
         if let Some(id) = bad {
-            return Err(self.run_error(
-                format!("particle {id} has a non-finite position or velocity"),
-                format!(
-                    "the integration blew up: lower time_step (now {:e} s)",
-                    self.model.time_step
-                ),
-            ));
+            return Err(self.non_finite(id));
         }
         let removed = self.apply_sinks();
         let t2 = Instant::now();
@@ -476,8 +492,11 @@ impl<R: Real> CpuBackend<R> {
         self.compute_forces();
         let t4 = Instant::now();
         self.times.forces += t4 - t3;
-        self.half_kicks();
+        let bad = self.half_kicks();
         self.times.integrate += t4.elapsed();
+        if let Some(id) = bad {
+            return Err(self.non_finite(id));
+        }
         let t5 = Instant::now();
         self.check_overlap()?;
         if self.steps.is_multiple_of(ENERGY_CHECK_EVERY) {
@@ -605,8 +624,34 @@ impl<R: Real> Backend for CpuBackend<R> {
                 ));
             }
             let mut restored = Vec::with_capacity(n);
+            let mut seen = vec![false; particles.len()];
             for k in 0..n {
                 let id = s.ids[k] as usize;
+                let q = s.orientations[k];
+                let finite = s.positions[k]
+                    .iter()
+                    .chain(&s.velocities[k])
+                    .chain(&s.angular_velocities[k])
+                    .chain(&q)
+                    .all(|c| c.is_finite());
+                let q_norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+                if !finite || q_norm < 1e-6 {
+                    return Err(SceneError::new(
+                        format!("saved state, entry {k} (particle {id})"),
+                        "has a non-finite value or a zero orientation",
+                        "restart from a state saved before the run went wrong",
+                    ));
+                }
+                if seen.get(id).copied().unwrap_or(false) {
+                    return Err(SceneError::new(
+                        format!("saved state, entry {k}"),
+                        format!("particle id {id} appears twice"),
+                        "save the state with query(Fields::MOTION) of one run",
+                    ));
+                }
+                if let Some(flag) = seen.get_mut(id) {
+                    *flag = true;
+                }
                 let Some(base) = particles.get(id) else {
                     return Err(SceneError::new(
                         format!("saved state, entry {k}"),

@@ -170,7 +170,9 @@ impl<R: Real> Grid<R> {
         }
         // Cells no smaller than the longest reach, and no more cells than a few per particle
         // (a stray particle far away must not make the grid huge).
-        let mut cell = R::of(2.0) * rmax + skin;
+        // Padded a little: cell indices come from separately rounded positions, and a
+        // pair at exactly the longest reach must still land in adjacent cells.
+        let mut cell = (R::of(2.0) * rmax + skin) * R::of(1.0 + 1e-6);
         let extent = hi - lo;
         let max_cells = (4 * particles.len()).max(64) as f64;
         loop {

@@ -14,7 +14,6 @@ pub struct Walls<R: Real> {
     pub elements: Vec<WallElement<R>>,
     /// The wall each element belongs to.
     pub wall_of: Vec<u32>,
-    pub is_mesh: Vec<bool>,
     pub removed_at: Vec<Option<f64>>,
 }
 
@@ -31,11 +30,9 @@ impl<R: Real> Walls<R> {
         let mut out = Walls {
             elements: Vec::new(),
             wall_of: Vec::new(),
-            is_mesh: Vec::new(),
             removed_at: Vec::new(),
         };
         for (w, wall) in walls.iter().enumerate() {
-            out.is_mesh.push(wall.is_mesh);
             out.removed_at.push(wall.removed_at);
             for e in &wall.elements {
                 out.elements.push(convert(e));
@@ -60,10 +57,12 @@ impl<R: Real> Walls<R> {
         self.removed_at[w].is_none_or(|t| time < t)
     }
 
-    /// The contacts of a sphere with the listed elements. Touches of one
-    /// mesh are de-duplicated: face touches count; an edge or vertex touch
-    /// counts only if its point is not on a triangle already touched by its
-    /// face, nor the point of a touch already counted.
+    /// The contacts of a sphere with the listed elements of the walls in place
+    /// at `time`. Touches are de-duplicated across all walls (a sphere where two
+    /// triangles, or two polygon walls such as a floor and the gate beside it, meet
+    /// touches both at the same line but must feel one contact): face touches
+    /// count; an edge or vertex touch counts only if its point is not on a
+    /// polygon already touched by its face, nor the point of a touch already counted.
     pub fn contacts(
         &self,
         pos: &Vector3<R>,
@@ -73,34 +72,24 @@ impl<R: Real> Walls<R> {
         out: &mut Vec<WallTouch<R>>,
     ) {
         out.clear();
-        let mut k = 0;
-        while k < near.len() {
-            let wall = self.wall_of[near[k] as usize] as usize;
-            let mut end = k;
-            while end < near.len() && self.wall_of[near[end] as usize] as usize == wall {
-                end += 1;
-            }
-            if self.present(wall, time) {
-                let first = out.len();
-                for &e in &near[k..end] {
-                    if let Some((geo, region)) = self.elements[e as usize].contact(pos, radius) {
-                        out.push(WallTouch {
-                            element: e,
-                            geo,
-                            region,
-                        });
-                    }
-                }
-                if self.is_mesh[wall] && out.len() - first > 1 {
-                    let touches: Vec<WallTouch<R>> = out.drain(first..).collect();
-                    self.keep_distinct(touches, radius, out);
+        for &e in near {
+            if self.present(self.wall_of[e as usize] as usize, time) {
+                if let Some((geo, region)) = self.elements[e as usize].contact(pos, radius) {
+                    out.push(WallTouch {
+                        element: e,
+                        geo,
+                        region,
+                    });
                 }
             }
-            k = end;
+        }
+        if out.len() > 1 {
+            let touches: Vec<WallTouch<R>> = std::mem::take(out);
+            self.keep_distinct(touches, pos, radius, out);
         }
     }
 
-    /// Appends to `out` the touches of one mesh that are distinct contacts:
+    /// Appends to `out` the touches that are distinct contacts:
     /// faces first, then edges and vertices. A touch is dropped if its closest
     /// point is that of a touch already kept (two coplanar triangles both
     /// "contain" a centre right over their shared edge), and an edge or vertex
@@ -108,11 +97,15 @@ impl<R: Real> Walls<R> {
     fn keep_distinct(
         &self,
         mut touches: Vec<WallTouch<R>>,
+        pos: &Vector3<R>,
         radius: R,
         out: &mut Vec<WallTouch<R>>,
     ) {
         let first = out.len();
-        let tol = radius * R::of(1e-6);
+        // Two triangles' closest points on their shared edge differ by rounding of the
+        // coordinates: a few epsilon of |position| (f32: 3e-8 m at 0.5 m), or 1e-6 r.
+        let scale = pos.norm() + radius;
+        let tol = (radius * R::of(1e-6)).max(scale * R::default_epsilon() * R::of(64.0));
         let closest = |t: &WallTouch<R>| t.geo.point + t.geo.normal * (t.geo.overlap * R::of(0.5));
         touches.sort_by_key(|t| !matches!(t.region, Region::Face));
         for t in &touches {

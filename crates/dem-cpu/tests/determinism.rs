@@ -265,3 +265,41 @@ fn pair_once_evaluation_gives_the_same_bits_as_the_gather() {
     assert_eq!(gather, run(true, 1));
     assert_eq!(gather, run(true, 2));
 }
+
+#[test]
+fn in_f32_a_sphere_on_a_mesh_seam_still_feels_one_contact() {
+    // Rounding of f32 coordinates separates the two triangles' closest points on their
+    // shared edge by ~1e-8 m; the de-duplication tolerance scales with epsilon.
+    let mut s = on_two_triangles();
+    s.particles
+        .push(sphere([0.07, 0.07, R], [0.0; 3], [0.0; 3]));
+    let options = CpuOptions {
+        threads: 1,
+        ..Default::default()
+    };
+    let mut b = CpuBackend::<f32>::new(&s.model(), options).unwrap();
+    b.step(5_000).unwrap();
+    assert_eq!(b.query(Fields::NONE).summary.contacts, 1);
+}
+
+#[test]
+fn a_saved_state_with_a_repeated_particle_is_refused() {
+    let s = pile(TangentialModel::StickSlip);
+    let model = s.model();
+    let mut b = CpuBackend::<f64>::new(
+        &model,
+        CpuOptions {
+            threads: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut state = b.query(Fields::MOTION);
+    state.ids[1] = state.ids[0];
+    let err = b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err();
+    assert!(err.problem.contains("appears twice"), "{err}");
+    state.ids[1] = 1;
+    state.positions[3][0] = f64::NAN;
+    let err = b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err();
+    assert!(err.problem.contains("non-finite"), "{err}");
+}

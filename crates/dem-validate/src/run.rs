@@ -125,6 +125,8 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
 
 struct Writers {
     curve: BufWriter<File>,
+    events: BufWriter<File>,
+    events_written: usize,
     trace: Option<BufWriter<File>>,
 }
 
@@ -148,8 +150,14 @@ fn drive(
     let trace_every = every(model.output.trace_interval.unwrap_or(model.output.interval));
     let gate_step = model.gate_open_time.map(|t| (t / dt).round() as u64);
 
+    // Files of an earlier run in this folder would mix with this one's.
+    for stale in ["summary.json", "discharge.svg", "trace.csv"] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
     let mut w = Writers {
         curve: create(&out.join("discharge.csv"))?,
+        events: create(&out.join("discharge_events.csv"))?,
+        events_written: 0,
         trace: if args.trace {
             Some(create(&out.join("trace.csv"))?)
         } else {
@@ -162,6 +170,7 @@ fn drive(
         "time_s,discharged_count,discharged_mass_kg,fraction_of_fill_mass"
     )
     .map_err(write_err)?;
+    writeln!(w.events, "time_s,id,mass_kg").map_err(write_err)?;
     if let Some(t) = &mut w.trace {
         writeln!(t, "time_s,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz").map_err(write_err)?;
     }
@@ -191,12 +200,20 @@ fn drive(
     let mut ke_at_gate = None;
     let mut status = "finished".to_string();
     let mut step = 0u64;
+    // Writes what is due at `step` (everything when `last`) and flushes, so that
+    // a run that stops or is killed keeps all it has computed.
     let record = |backend: &dyn Backend,
                   w: &mut Writers,
-                  step: u64|
+                  step: u64,
+                  last: bool|
      -> Result<(), std::io::Error> {
         let s = backend.query(Fields::NONE).summary;
-        if step.is_multiple_of(output_every) || step == total_steps {
+        let events = backend.discharges();
+        for e in &events[w.events_written..] {
+            writeln!(w.events, "{:.6},{},{:.9e}", e.time, e.id, e.mass)?;
+        }
+        w.events_written = events.len();
+        if step.is_multiple_of(output_every) || step == total_steps || last {
             let frac = if fill_mass > 0.0 {
                 s.discharged_mass / fill_mass
             } else {
@@ -209,7 +226,7 @@ fn drive(
             )?;
         }
         if let Some(t) = &mut w.trace {
-            if step.is_multiple_of(trace_every) || step == total_steps {
+            if step.is_multiple_of(trace_every) || step == total_steps || last {
                 let st = backend.query(Fields::MOTION);
                 for k in 0..st.ids.len() {
                     let (p, v, o, q) = (
@@ -225,10 +242,15 @@ fn drive(
                     )?;
                 }
             }
+            t.flush()?;
         }
-        Ok(())
+        w.curve.flush()?;
+        w.events.flush()
     };
-    record(backend, &mut w, 0).map_err(write_err)?;
+    record(backend, &mut w, 0, false).map_err(write_err)?;
+    if gate_step == Some(0) {
+        ke_at_gate = Some(backend.query(Fields::NONE).summary.kinetic_energy);
+    }
     while step < total_steps {
         let next_output = (step / output_every + 1) * output_every;
         let next_trace = (step / trace_every + 1) * trace_every;
@@ -251,9 +273,10 @@ fn drive(
         }
         if let Err(e) = result {
             status = format!("stopped: {e}");
+            record(backend, &mut w, step, true).map_err(write_err)?;
             break;
         }
-        record(backend, &mut w, step).map_err(write_err)?;
+        record(backend, &mut w, step, false).map_err(write_err)?;
         bar.set_position(step);
         bar.set_message(format!(
             "{:.3} s, {} discharged",
@@ -262,18 +285,7 @@ fn drive(
     }
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
-    w.curve.flush().map_err(write_err)?;
-    if let Some(t) = &mut w.trace {
-        t.flush().map_err(write_err)?;
-    }
-
     let events = backend.discharges();
-    let mut ev = create(&out.join("discharge_events.csv"))?;
-    writeln!(ev, "time_s,id,mass_kg").map_err(write_err)?;
-    for e in &events {
-        writeln!(ev, "{:.6},{},{:.9e}", e.time, e.id, e.mass).map_err(write_err)?;
-    }
-    ev.flush().map_err(write_err)?;
 
     let end = backend.query(Fields::NONE).summary;
     let flow = figures(&events, fill_mass, model.gate_open_time.unwrap_or(0.0));

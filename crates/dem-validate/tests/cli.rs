@@ -201,5 +201,21 @@ fn runaway_overlap_stops_the_run_and_keeps_what_was_written() {
         "{err}"
     );
     assert!(read(&out.join("summary.json")).contains("stopped"));
-    assert!(read(&out.join("discharge.csv")).lines().count() >= 2);
+    // The curve has its row at the moment the run stopped (0.1 to 0.2 ms in), and the
+    // events file exists.
+    let curve = read(&out.join("discharge.csv"));
+    let last_time: f64 = curve
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        last_time > 0.0 && last_time < 0.01,
+        "last row at {last_time} s:\n{curve}"
+    );
+    assert!(read(&out.join("discharge_events.csv")).starts_with("time_s,id,mass_kg"));
 }
