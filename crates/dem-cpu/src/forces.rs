@@ -7,7 +7,8 @@ use crate::neighbors::NeighborList;
 use crate::particles::Particle;
 use crate::walls::{WallTouch, Walls};
 use dem_core::contact_law::{
-    contact_force, effective_mass, sphere_sphere, ContactLaw, TangentialLaw, TangentialModel,
+    contact_force, effective_mass, sphere_sphere, ContactForce, ContactLaw, TangentialLaw,
+    TangentialModel,
 };
 use dem_core::material::{MaterialTable, PairCoefficients, PairStiffness};
 use dem_core::real::Real;
@@ -216,23 +217,15 @@ pub fn gather<R: Real>(
         } else {
             (other, me, false)
         };
-        let Some(geo) = sphere_sphere(&a.pos, a.radius, &b.pos, b.radius) else {
+        let spring = swap.as_mut().map(|w| (w, other.id as u64));
+        let Some((f, deepest)) = pair_contact(a, b, laws, spring) else {
             continue;
         };
-        let m_eff = effective_mass(a.mass, Some(b.mass));
-        let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
-        let spring = swap.as_mut().map(|w| w.slot(other.id as u64));
-        let f = contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring);
         if mine {
             sum.force += f.force_on_a;
             sum.torque += f.torque_on_a;
             sum.contacts += 1;
-            sum.deepest = sum.deepest.max(Deepest {
-                ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
-                a: a.id,
-                b: Some(b.id),
-                element: 0,
-            });
+            sum.deepest = sum.deepest.max(deepest);
         } else {
             sum.force -= f.force_on_a;
             sum.torque += f.torque_on_b;
@@ -253,6 +246,31 @@ pub fn gather<R: Real>(
         *s = w.new;
     }
     sum
+}
+
+/// The contact of two particles, `a` the lower id, if they touch: its force and
+/// its overlap relative to the smaller radius. The one place a particle pair is
+/// evaluated, by the gather and by the pair-once pass alike. `spring` is the
+/// pair's spring store and key (Cundall-Strack only), looked up only on contact.
+#[inline(always)]
+pub fn pair_contact<R: Real>(
+    a: &Particle<R>,
+    b: &Particle<R>,
+    laws: &Laws<R>,
+    spring: Option<(&mut SpringSwap<R>, SpringKey)>,
+) -> Option<(ContactForce<R>, Deepest)> {
+    let geo = sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?;
+    let m_eff = effective_mass(a.mass, Some(b.mass));
+    let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
+    let spring = spring.map(|(w, key)| w.slot(key));
+    let f = contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring);
+    let deepest = Deepest {
+        ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
+        a: a.id,
+        b: Some(b.id),
+        element: 0,
+    };
+    Some((f, deepest))
 }
 
 /// Adds particle `me`'s wall contacts to `sum`, one by one after its particle

@@ -8,11 +8,10 @@
 //! for evaluating each contact once instead of twice (about 20 % faster).
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
 
-use crate::forces::{add_walls, Deepest, Gathered, Laws};
+use crate::forces::{add_walls, pair_contact, Deepest, Gathered, Laws};
 use crate::neighbors::NeighborList;
 use crate::particles::Particle;
 use crate::walls::{WallTouch, Walls};
-use dem_core::contact_law::{contact_force, effective_mass, sphere_sphere};
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -89,24 +88,15 @@ impl<R: Real> PairBuffer<R> {
             .zip(self.pairs.par_iter())
             .map(|(slot, &(i, j))| {
                 let (a, b) = (&particles[i as usize], &particles[j as usize]);
-                let Some(geo) = sphere_sphere(&a.pos, a.radius, &b.pos, b.radius) else {
+                let Some((f, deepest)) = pair_contact(a, b, laws, None) else {
                     slot.touching = false;
                     return (0, Deepest::NONE);
                 };
-                let m_eff = effective_mass(a.mass, Some(b.mass));
-                let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
-                let f = contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, None);
                 *slot = PairResult {
                     touching: true,
                     force_on_a: f.force_on_a,
                     torque_on_a: f.torque_on_a,
                     torque_on_b: f.torque_on_b,
-                };
-                let deepest = Deepest {
-                    ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
-                    a: a.id,
-                    b: Some(b.id),
-                    element: 0,
                 };
                 (1, deepest)
             })
