@@ -19,6 +19,8 @@ pub mod hopper;
 pub mod integrator;
 pub mod material;
 pub mod model;
+pub mod parry_bridge;
+pub mod polyhedron;
 pub mod real;
 pub mod rng;
 pub mod scene;
