@@ -182,7 +182,7 @@ impl HopperSpec {
         };
         let fill = ParticleSource::Lattice {
             count: self.fill.count,
-            shape: self.fill.shape,
+            shape: self.fill.shape.clone(),
             material: self.fill.material.clone(),
             // From the top of the floors (walls are touched from both sides, so a site
             // below a sloping floor would be clear of it yet outside the hopper), and

@@ -41,6 +41,53 @@ pub fn drift<R: Real>(
     }
 }
 
+/// First half of a step for the spin of a body whose principal moments
+/// `inv_inertia` (inverses, body frame) differ: w += R I^-1 R^T T dt/2, the
+/// orientation held fixed during the kick.
+#[inline(always)]
+pub fn half_kick_spin<R: Real>(
+    omega: &mut Vector3<R>,
+    torque: &Vector3<R>,
+    orient: &UnitQuaternion<R>,
+    inv_inertia: &Vector3<R>,
+    half_dt: R,
+) {
+    let t_body = orient.inverse_transform_vector(torque);
+    *omega += orient.transform_vector(&t_body.component_mul(inv_inertia)) * half_dt;
+}
+
+/// Free rotation of a body with principal moments `inertia` over `dt`, by the
+/// NO_SQUISH splitting (Miller et al., J. Chem. Phys. 116, 8649, 2002): the
+/// free rotor's energy L1^2/2I1 + L2^2/2I2 + L3^2/2I3 is split into its three
+/// terms, each an exact turn about one principal axis, applied as
+/// 3(dt/2) 2(dt/2) 1(dt) 2(dt/2) 3(dt/2). Symplectic and time-reversible:
+/// the world angular momentum is kept to rounding and the energy error stays
+/// bounded (no drift) over any number of steps; the gyroscopic term of
+/// Euler's equations is in the turns. `omega` is the world spin, updated.
+#[inline]
+pub fn free_rotation<R: Real>(
+    orient: &mut UnitQuaternion<R>,
+    omega: &mut Vector3<R>,
+    inertia: &Vector3<R>,
+    dt: R,
+) {
+    let half = dt * R::of(0.5);
+    // Angular momentum in the body frame.
+    let mut l = orient
+        .inverse_transform_vector(omega)
+        .component_mul(inertia);
+    let mut q = *orient;
+    for (k, h) in [(2, half), (1, half), (0, dt), (1, half), (2, half)] {
+        let axis = Vector3::ith_axis(k);
+        let turn = UnitQuaternion::from_axis_angle(&axis, l[k] / inertia[k] * h);
+        q *= turn;
+        // The body frame turned by `turn`: L, fixed in the world, turns back in it.
+        l = turn.inverse_transform_vector(&l);
+    }
+    *orient = UnitQuaternion::new_normalize(q.into_inner());
+    *omega = orient.transform_vector(&l.component_div(inertia));
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,5 +123,90 @@ mod tests {
         }
         assert_relative_eq!(q.angle(), 2.0, epsilon = 1e-9);
         assert_relative_eq!(q.norm(), 1.0, epsilon = 1e-15);
+    }
+
+    /// Kinetic energy and world angular momentum of a body spinning at `w`.
+    fn energy_momentum(
+        q: &UnitQuaternion<f64>,
+        w: &Vector3<f64>,
+        i: &Vector3<f64>,
+    ) -> (f64, Vector3<f64>) {
+        let wb = q.inverse_transform_vector(w);
+        let lb = wb.component_mul(i);
+        (0.5 * wb.dot(&lb), q.transform_vector(&lb))
+    }
+
+    #[test]
+    fn torque_free_asymmetric_body_keeps_energy_and_angular_momentum() {
+        // A box 1 x 2 x 3 (I ~ 13, 10, 5 per 12), spun off every axis: 2e5 steps
+        // of dt = 1e-3 over roughly 60 tumbling periods.
+        let i = Vector3::new(5.0, 10.0, 13.0) / 12.0;
+        let mut q = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1);
+        let mut w = Vector3::new(1.0, 2.0, -1.5);
+        let (e0, l0) = energy_momentum(&q, &w, &i);
+        let mut e_err: f64 = 0.0;
+        for _ in 0..200_000 {
+            free_rotation(&mut q, &mut w, &i, 1e-3);
+            let (e, l) = energy_momentum(&q, &w, &i);
+            e_err = e_err.max((e - e0).abs() / e0);
+            // Each turn conserves the world momentum exactly; only rounding accumulates
+            // (the round trip w -> L -> w and the renormalisation, ~1e-16 a step, at
+            // worst linearly: 2e-11 over 2e5 steps).
+            assert!(
+                (l - l0).norm() < 1e-10 * l0.norm(),
+                "L drifted to {l} from {l0}"
+            );
+        }
+        // The splitting's energy error is O((|w| dt)^2) ~ 1e-5 and bounded: it
+        // oscillates with the tumbling and does not grow.
+        assert!(e_err < 1e-5, "energy error {e_err}");
+        assert!((q.norm() - 1.0).abs() < 1e-12);
+    }
+
+    /// Largest angle between the body axis `k` and its starting direction
+    /// over `steps` steps of free rotation starting about axis `k`.
+    fn wobble(k: usize, steps: usize) -> f64 {
+        let i = Vector3::new(1.0, 2.0, 3.0);
+        let mut q = UnitQuaternion::identity();
+        let mut w = Vector3::ith_axis(k).into_inner() * 2.0 + Vector3::new(1e-4, 1e-4, 1e-4);
+        let axis = Vector3::ith_axis(k).into_inner();
+        let mut worst: f64 = 0.0;
+        for _ in 0..steps {
+            free_rotation(&mut q, &mut w, &i, 1e-3);
+            worst = worst.max(q.transform_vector(&axis).angle(&axis));
+        }
+        worst
+    }
+
+    #[test]
+    fn rotation_about_the_intermediate_axis_is_unstable() {
+        // Spun at 2 rad/s about an axis, perturbed by 1e-4 rad/s, for 40 s.
+        // About the smallest and largest moments the perturbation stays small
+        // (a wobble of order 1e-4 rad); about the intermediate one it grows
+        // exponentially (rate 2 sqrt((I2-I1)(I3-I2)/(I1 I3)) = 1.6 /s) until the
+        // body flips over (the Dzhanibekov effect): the axis turns by about pi.
+        let stable_small = wobble(0, 40_000);
+        let unstable = wobble(1, 40_000);
+        let stable_large = wobble(2, 40_000);
+        assert!(stable_small < 1e-2, "axis 1 wobbled {stable_small}");
+        assert!(stable_large < 1e-2, "axis 3 wobbled {stable_large}");
+        assert!(unstable > 3.0, "axis 2 only turned {unstable}");
+    }
+
+    #[test]
+    fn isotropic_free_rotation_matches_the_sphere_drift() {
+        // The splitting's three turns do not commute exactly: O((w dt)^3) a step, so
+        // 1000 steps of w dt = 2.3e-3 differ from the exact turn by ~1e-5 rad.
+        let i = Vector3::repeat(0.4);
+        let (mut q1, mut q2) = (UnitQuaternion::identity(), UnitQuaternion::identity());
+        let mut w1 = Vector3::new(0.5, -1.0, 2.0);
+        let w2 = w1;
+        let mut x = Vector3::zeros();
+        for _ in 0..1000 {
+            free_rotation(&mut q1, &mut w1, &i, 1e-3);
+            drift(&mut x, &mut q2, &Vector3::zeros(), &w2, 1e-3);
+        }
+        assert_relative_eq!(w1, w2, epsilon = 1e-12);
+        assert!(q1.angle_to(&q2) < 5e-5, "{}", q1.angle_to(&q2));
     }
 }

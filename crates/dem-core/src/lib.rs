@@ -21,9 +21,11 @@ pub mod material;
 pub mod model;
 pub mod parry_bridge;
 pub mod polyhedron;
+pub mod polyhedron_contact;
 pub mod real;
 pub mod rng;
 pub mod scene;
+pub mod shape;
 
 pub use backend::{Backend, Discharge, Fields, Start, State, Summary};
 pub use error::{RunError, SceneError};

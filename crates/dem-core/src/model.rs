@@ -8,9 +8,11 @@ use crate::error::SceneError;
 use crate::generate;
 use crate::geometry::{polygon_normal, WallElement};
 use crate::material::{contact_time, MaterialTable, PairStiffness, Stiffness};
+use crate::polyhedron_contact::{polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose};
 use crate::scene::{
-    ContactModel, Limits, Output, ParticleSource, Scene, Shape, Sink, Vec3, WallShape,
+    ContactModel, Limits, Output, ParticleSource, PolyhedronContact, Scene, Sink, Vec3, WallShape,
 };
+use crate::shape::{ParticleShape, ShapeTable};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
@@ -18,10 +20,14 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParticleInit {
     pub id: u32,
-    pub shape: Shape,
+    /// Index into `Model::shapes`.
+    pub shape: u32,
     pub material: usize,
     pub mass: f64,
-    pub inertia: f64,
+    /// Principal moments of inertia about the centroid, kg m^2 (body frame).
+    pub inertia: Vector3<f64>,
+    /// Bounding radius of the shape, m.
+    pub radius: f64,
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
     pub angular_velocity: Vector3<f64>,
@@ -47,6 +53,8 @@ pub struct Model {
     pub output: Output,
     pub materials: MaterialTable,
     pub contact: ContactModel,
+    /// The distinct particle shapes; particles refer to them by index.
+    pub shapes: Vec<ParticleShape>,
     pub particles: Vec<ParticleInit>,
     pub walls: Vec<ModelWall>,
     pub sinks: Vec<Sink>,
@@ -97,6 +105,7 @@ impl Model {
             output: self.output.clone(),
             materials: self.materials.clone(),
             contact: self.contact.clone(),
+            shapes: self.shapes.clone(),
             particles: Vec::new(),
             walls: self.walls.clone(),
             sinks: self.sinks.clone(),
@@ -112,10 +121,17 @@ impl Model {
 
     /// Largest bounding radius of any particle, m.
     pub fn max_radius(&self) -> f64 {
-        self.particles
-            .iter()
-            .map(|p| p.shape.bounding_radius())
-            .fold(0.0, f64::max)
+        self.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
+    }
+
+    /// The shape of particle `p`.
+    pub fn shape_of(&self, p: &ParticleInit) -> &ParticleShape {
+        &self.shapes[p.shape as usize]
+    }
+
+    /// Whether any particle is a polyhedron.
+    pub fn has_polyhedra(&self) -> bool {
+        self.shapes.iter().any(|s| s.polyhedron().is_some())
     }
 }
 
@@ -135,7 +151,7 @@ fn positive(place: &str, v: f64, what: &str) -> Result<(), SceneError> {
     }
 }
 
-fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
+fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     positive(
         "time_step",
         scene.time_step,
@@ -314,17 +330,24 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
     );
     let gravity = Vector3::from(scene.gravity);
     let mut particles = Vec::new();
+    let mut shapes = ShapeTable::default();
+    // Shape files are found relative to the scene file.
+    let dir = Path::new(file).parent().unwrap_or(Path::new("."));
     for (place, source) in &sources {
         add_particles(
             place,
             source,
             &materials,
+            &mut shapes,
+            dir,
             &gravity,
             &elements,
             &mut particles,
         )?;
     }
-    check_no_overlaps(&particles, &walls)?;
+    let shapes = shapes.shapes;
+    check_shape_capacity(&shapes, &scene.contact)?;
+    check_no_overlaps(&particles, &shapes, &walls)?;
     check_time_step(scene.time_step, &materials, &particles, &scene.contact)?;
 
     Ok(Model {
@@ -336,6 +359,7 @@ fn build(scene: &Scene, _file: &str) -> Result<Model, SceneError> {
         output: scene.output.clone(),
         materials,
         contact: scene.contact.clone(),
+        shapes,
         particles,
         walls,
         sinks,
@@ -462,16 +486,6 @@ fn check_polygon(place: &str, vs: &[Vector3<f64>]) -> Result<(), SceneError> {
     Ok(())
 }
 
-fn check_shape(place: &str, shape: &Shape) -> Result<(), SceneError> {
-    match shape {
-        Shape::Sphere { radius } => positive(
-            &format!("{place}.shape.radius"),
-            *radius,
-            "give the sphere radius in m, e.g. 0.004",
-        ),
-    }
-}
-
 fn material_index(place: &str, name: &str, materials: &MaterialTable) -> Result<usize, SceneError> {
     materials.index_of(name).ok_or_else(|| {
         let known: Vec<&str> = materials
@@ -487,16 +501,37 @@ fn material_index(place: &str, name: &str, materials: &MaterialTable) -> Result<
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn add_particles(
     place: &str,
     source: &ParticleSource,
     materials: &MaterialTable,
+    shapes: &mut ShapeTable,
+    dir: &Path,
     gravity: &Vector3<f64>,
     walls: &[WallElement<f64>],
     out: &mut Vec<ParticleInit>,
 ) -> Result<(), SceneError> {
-    let mut push = |shape: Shape,
-                    material: usize,
+    let (shape, seed) = match source {
+        ParticleSource::Particle { shape, .. } => (shape, 0),
+        ParticleSource::Lattice { shape, seed, .. }
+        | ParticleSource::Random { shape, seed, .. } => (shape, *seed),
+    };
+    let shape_id = shapes.index_of(shape, place, dir)?;
+    let resolved = shapes.shapes[shape_id as usize].clone();
+    let r = resolved.bounding_radius();
+    // Generated polyhedra get random orientations (a packing of aligned
+    // polyhedra is not what a fill gives); spheres keep the identity.
+    let mut turns = crate::rng::SplitMix64::new(seed ^ 0x5EED_0F_0A1E_17A7);
+    let mut random_turn = move || {
+        if resolved.polyhedron().is_some() {
+            turns.unit_quaternion()
+        } else {
+            UnitQuaternion::identity()
+        }
+    };
+    let shape = shapes.shapes[shape_id as usize].clone();
+    let mut push = |material: usize,
                     p: Vector3<f64>,
                     v: Vector3<f64>,
                     w: Vector3<f64>,
@@ -504,14 +539,16 @@ fn add_particles(
         let mass = materials.materials[material].density * shape.volume();
         out.push(ParticleInit {
             id: out.len() as u32,
-            shape,
+            shape: shape_id,
             material,
             mass,
             inertia: mass * shape.inertia_per_mass(),
+            radius: shape.bounding_radius(),
             position: p,
             velocity: v,
             angular_velocity: w,
-            orientation: q,
+            // The scene gives the orientation of the frame the shape was written in.
+            orientation: q * shape.body_to_input(),
         });
     };
     match source {
@@ -523,7 +560,7 @@ fn add_particles(
             angular_velocity,
             orientation,
         } => {
-            check_shape(place, shape)?;
+            let _ = shape;
             let m = material_index(place, material, materials)?;
             for (field, v) in [
                 ("position", position),
@@ -552,7 +589,6 @@ fn add_particles(
                 ));
             }
             push(
-                *shape,
                 m,
                 Vector3::from(*position),
                 Vector3::from(*velocity),
@@ -569,7 +605,7 @@ fn add_particles(
             random_speed,
             seed,
         } => {
-            check_shape(place, shape)?;
+            let _ = shape;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
             if !(gap.is_finite() && *gap >= 0.0) {
@@ -586,7 +622,6 @@ fn add_particles(
                     "give a speed in m/s, e.g. 0.1",
                 ));
             }
-            let r = shape.bounding_radius();
             let placed = generate::lattice(
                 *count,
                 r,
@@ -605,14 +640,7 @@ fn add_particles(
                 )
             })?;
             for (p, v) in placed {
-                push(
-                    *shape,
-                    m,
-                    p,
-                    v,
-                    Vector3::zeros(),
-                    UnitQuaternion::identity(),
-                );
+                push(m, p, v, Vector3::zeros(), random_turn());
             }
         }
         ParticleSource::Random {
@@ -622,22 +650,14 @@ fn add_particles(
             region,
             seed,
         } => {
-            check_shape(place, shape)?;
+            let _ = shape;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
-            let r = shape.bounding_radius();
             let placed = generate::random(*count, r, region, *seed, walls).map_err(|n| {
                 SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
             })?;
             for (p, v) in placed {
-                push(
-                    *shape,
-                    m,
-                    p,
-                    v,
-                    Vector3::zeros(),
-                    UnitQuaternion::identity(),
-                );
+                push(m, p, v, Vector3::zeros(), random_turn());
             }
         }
     }
@@ -663,11 +683,12 @@ fn check_region(place: &str, region: &crate::scene::Region) -> Result<(), SceneE
 pub const START_OVERLAP_TOLERANCE: f64 = 1e-3;
 
 /// Particles must start apart and inside the walls.
-fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<(), SceneError> {
-    let rmax = particles
-        .iter()
-        .map(|p| p.shape.bounding_radius())
-        .fold(0.0, f64::max);
+fn check_no_overlaps(
+    particles: &[ParticleInit],
+    shapes: &[ParticleShape],
+    walls: &[ModelWall],
+) -> Result<(), SceneError> {
+    let rmax = particles.iter().map(|p| p.radius).fold(0.0, f64::max);
     if particles.is_empty() {
         return Ok(());
     }
@@ -699,21 +720,19 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
                     continue;
                 }
                 let q = &particles[j];
-                let reach = p.shape.bounding_radius() + q.shape.bounding_radius();
-                let dist = (p.position - q.position).norm();
-                let tolerance = START_OVERLAP_TOLERANCE
-                    * p.shape.bounding_radius().min(q.shape.bounding_radius());
-                if dist < reach - tolerance {
+                if (p.position - q.position).norm() >= p.radius + q.radius {
+                    continue;
+                }
+                let overlap = start_overlap(p, q, shapes);
+                let tolerance = START_OVERLAP_TOLERANCE * p.radius.min(q.radius);
+                if overlap > tolerance {
                     return Err(SceneError::new(
                         format!(
                             "particles {i} and {j} (in the order listed, generated ones included)"
                         ),
                         format!(
                             "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
-                            reach - dist,
-                            p.position.x,
-                            p.position.y,
-                            p.position.z
+                            overlap, p.position.x, p.position.y, p.position.z
                         ),
                         "move them apart: particles must not touch at the start",
                     ));
@@ -723,11 +742,12 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
     }
     drop(cells);
     for (i, p) in particles.iter().enumerate() {
-        let r = p.shape.bounding_radius();
+        let shape = &shapes[p.shape as usize];
+        let tolerance = START_OVERLAP_TOLERANCE * p.radius;
         for w in walls.iter().filter(|w| w.removed_at != Some(0.0)) {
             for e in &w.elements {
                 let d = e.distance(&p.position);
-                if d < r * (1.0 - START_OVERLAP_TOLERANCE) {
+                if d < 0.0 || (d < p.radius && wall_overlap(p, shape, e) > tolerance) {
                     let what = if d < 0.0 {
                         "starts outside"
                     } else {
@@ -746,6 +766,65 @@ fn check_no_overlaps(particles: &[ParticleInit], walls: &[ModelWall]) -> Result<
         }
     }
     Ok(())
+}
+
+/// The separating-axis rule works in fixed-size buffers (as the GPU shader will).
+fn check_shape_capacity(
+    shapes: &[ParticleShape],
+    contact: &ContactModel,
+) -> Result<(), SceneError> {
+    if contact.polyhedra != PolyhedronContact::SeparatingAxis {
+        return Ok(());
+    }
+    for (k, s) in shapes.iter().enumerate() {
+        if let Some(p) = s.polyhedron() {
+            if !crate::polyhedron_contact::fits(&p.geometry) {
+                return Err(SceneError::new(
+                    format!("particle shape {k} (in the order the sources first use them)"),
+                    format!(
+                        "has {} corners (or a face of more than {} corners): the separating-axis rule takes at most {}",
+                        p.geometry.vertices.len(),
+                        crate::polyhedron_contact::MAX_FACE_VERTICES,
+                        crate::polyhedron_contact::MAX_VERTICES
+                    ),
+                    "simplify the shape, or set contact: (polyhedra: Exact)",
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// How deep two particles overlap at the start (0 if apart), by the fast
+/// contact rule of docs/PHYSICS.md.
+fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[ParticleShape]) -> f64 {
+    let pose = |x: &ParticleInit| Pose::new(x.position, &x.orientation);
+    let depth = match (&shapes[p.shape as usize], &shapes[q.shape as usize]) {
+        (ParticleShape::Sphere { radius: a }, ParticleShape::Sphere { radius: b }) => {
+            return (a + b - (p.position - q.position).norm()).max(0.0)
+        }
+        (ParticleShape::Polyhedron(a), ParticleShape::Polyhedron(b)) => {
+            polyhedron_polyhedron(&a.geometry, &pose(p), &b.geometry, &pose(q))
+        }
+        (ParticleShape::Polyhedron(a), ParticleShape::Sphere { radius }) => {
+            polyhedron_sphere(&a.geometry, &pose(p), &q.position, *radius)
+        }
+        (ParticleShape::Sphere { radius }, ParticleShape::Polyhedron(b)) => {
+            polyhedron_sphere(&b.geometry, &pose(q), &p.position, *radius)
+        }
+    };
+    depth.map_or(0.0, |m| m.overlap)
+}
+
+/// How deep a particle overlaps a wall element at the start (0 if apart).
+fn wall_overlap(p: &ParticleInit, shape: &ParticleShape, e: &WallElement<f64>) -> f64 {
+    match shape {
+        ParticleShape::Sphere { radius } => (radius - e.distance(&p.position)).max(0.0),
+        ParticleShape::Polyhedron(poly) => {
+            polyhedron_wall(&poly.geometry, &Pose::new(p.position, &p.orientation), e)
+                .map_or(0.0, |m| m.overlap)
+        }
+    }
 }
 
 /// The step must resolve the shortest binary contact of the scene.

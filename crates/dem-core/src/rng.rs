@@ -28,6 +28,19 @@ impl SplitMix64 {
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
     }
+
+    /// A rotation uniform over SO(3) (Shoemake's method).
+    pub fn unit_quaternion(&mut self) -> nalgebra::UnitQuaternion<f64> {
+        let (u1, u2, u3) = (self.uniform(), self.uniform(), self.uniform());
+        let tau = 2.0 * std::f64::consts::PI;
+        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+        nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+            b * (tau * u3).cos(),
+            a * (tau * u2).sin(),
+            a * (tau * u2).cos(),
+            b * (tau * u3).sin(),
+        ))
+    }
 }
 
 #[cfg(test)]

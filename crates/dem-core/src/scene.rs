@@ -5,6 +5,7 @@
 use crate::contact_law::TangentialModel;
 use crate::hopper::HopperSpec;
 use crate::material::Material;
+pub use crate::polyhedron::PlatonicSolid;
 use serde::{Deserialize, Serialize};
 
 pub type Vec3 = [f64; 3];
@@ -88,6 +89,9 @@ pub struct ContactModel {
     /// Turns on the materials' rolling resistance.
     #[serde(default)]
     pub rolling_resistance: bool,
+    /// How contacts of polyhedra are found (spheres alone never use it).
+    #[serde(default)]
+    pub polyhedra: PolyhedronContact,
 }
 
 impl Default for ContactModel {
@@ -95,8 +99,20 @@ impl Default for ContactModel {
         Self {
             tangential: TangentialModel::StickSlip,
             rolling_resistance: false,
+            polyhedra: PolyhedronContact::default(),
         }
     }
+}
+
+/// The two implementations of the polyhedron contact rule of docs/PHYSICS.md.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub enum PolyhedronContact {
+    /// The separating-axis test with clipping (the rule the GPU shader runs
+    /// too): fast, for bulk runs.
+    #[default]
+    SeparatingAxis,
+    /// parry3d's contact manifolds: the exact reference, several times slower.
+    Exact,
 }
 
 /// Bounds that stop a run whose numerics have run away.
@@ -128,32 +144,48 @@ impl Default for Limits {
     }
 }
 
-/// A particle shape. Convex polyhedra join as further variants.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+/// A particle shape, as written in a scene.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum Shape {
     /// Radius in m.
     Sphere { radius: f64 },
+    /// A regular convex solid (tetrahedron, cube, octahedron, dodecahedron,
+    /// icosahedron), sized by circumscribed radius or volume-equivalent diameter.
+    Platonic {
+        solid: PlatonicSolid,
+        size: PolyhedronSize,
+    },
+    /// The convex hull of these points, m. `convex: true` says every point is
+    /// a corner, and is checked (a point inside the hull is then an error).
+    Hull {
+        vertices: Vec<Vec3>,
+        #[serde(default)]
+        convex: bool,
+    },
+    /// The convex hull of the vertices of an OBJ or STL file (a path relative
+    /// to the scene file), multiplied by `scale` (file units to m).
+    File {
+        path: String,
+        #[serde(default = "unit_scale")]
+        scale: f64,
+        #[serde(default)]
+        convex: bool,
+    },
 }
 
-impl Shape {
-    pub fn volume(&self) -> f64 {
-        match self {
-            Shape::Sphere { radius } => 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3),
-        }
-    }
-    /// Moment of inertia per unit mass about the centre.
-    pub fn inertia_per_mass(&self) -> f64 {
-        match self {
-            Shape::Sphere { radius } => 0.4 * radius * radius,
-        }
-    }
-    /// Radius of the smallest sphere about the centre that holds the shape.
-    pub fn bounding_radius(&self) -> f64 {
-        match self {
-            Shape::Sphere { radius } => *radius,
-        }
-    }
+fn unit_scale() -> f64 {
+    1.0
+}
+
+/// How a platonic solid is sized, m.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum PolyhedronSize {
+    /// Radius of the sphere through its corners.
+    Circumradius(f64),
+    /// Diameter of the sphere of the same volume.
+    EquivalentDiameter(f64),
 }
 
 /// An axis-aligned box, m.

@@ -5,12 +5,14 @@
 
 use crate::neighbors::NeighborList;
 use crate::particles::Particle;
+use crate::shapes::Shapes;
 use crate::walls::{WallTouch, Walls};
 use dem_core::contact_law::{
-    contact_force, effective_mass, sphere_sphere, ContactForce, ContactLaw, TangentialLaw,
-    TangentialModel,
+    contact_force, effective_mass, sphere_sphere, ContactForce, ContactGeometry, ContactLaw,
+    TangentialLaw, TangentialModel,
 };
 use dem_core::material::{MaterialTable, PairCoefficients, PairStiffness};
+use dem_core::polyhedron_contact::Manifold;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 
@@ -187,6 +189,22 @@ impl<R: Real> SpringSwap<R> {
     }
 }
 
+/// Reusable buffers of one worker thread's wall contacts.
+pub struct Scratch<R: Real> {
+    touches: Vec<WallTouch<R>>,
+    /// A polyhedron's wall contacts: first element and the merged manifold.
+    manifolds: Vec<(u32, Manifold<R>)>,
+}
+
+impl<R: Real> Default for Scratch<R> {
+    fn default() -> Self {
+        Self {
+            touches: Vec::new(),
+            manifolds: Vec::new(),
+        }
+    }
+}
+
 /// Sums the forces and torques on particle `i` at `time`.
 #[allow(clippy::too_many_arguments)]
 #[inline]
@@ -196,9 +214,10 @@ pub fn gather<R: Real>(
     lists: &NeighborList<R>,
     walls: &Walls<R>,
     laws: &Laws<R>,
+    shapes: &Shapes<R>,
     time: f64,
     mut springs: Option<&mut Springs<R>>,
-    touches: &mut Vec<WallTouch<R>>,
+    scratch: &mut Scratch<R>,
 ) -> Gathered<R> {
     let me = &particles[i];
     let mut swap = springs.as_deref_mut().map(SpringSwap::take);
@@ -218,7 +237,7 @@ pub fn gather<R: Real>(
             (other, me, false)
         };
         let spring = swap.as_mut().map(|w| (w, other.id as u64));
-        let Some((f, deepest)) = pair_contact(a, b, laws, spring) else {
+        let Some((f, deepest)) = pair_contact(a, b, laws, shapes, spring) else {
             continue;
         };
         if mine {
@@ -238,9 +257,10 @@ pub fn gather<R: Real>(
         lists.walls.of(i),
         walls,
         laws,
+        shapes,
         time,
         swap.as_mut(),
-        touches,
+        scratch,
     );
     if let (Some(s), Some(w)) = (springs, swap) {
         *s = w.new;
@@ -257,9 +277,14 @@ pub fn pair_contact<R: Real>(
     a: &Particle<R>,
     b: &Particle<R>,
     laws: &Laws<R>,
+    shapes: &Shapes<R>,
     spring: Option<(&mut SpringSwap<R>, SpringKey)>,
 ) -> Option<(ContactForce<R>, Deepest)> {
-    let geo = sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?;
+    let geo = if a.is_sphere() && b.is_sphere() {
+        sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?
+    } else {
+        shaped_contact(a, b, shapes)?
+    };
     let m_eff = effective_mass(a.mass, Some(b.mass));
     let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
     let spring = spring.map(|(w, key)| w.slot(key));
@@ -273,6 +298,31 @@ pub fn pair_contact<R: Real>(
     Some((f, deepest))
 }
 
+/// The contact of two particles of which at least one is a polyhedron, behind
+/// the bounding-sphere test (most listed pairs of polyhedra do not touch).
+#[inline]
+fn shaped_contact<R: Real>(
+    a: &Particle<R>,
+    b: &Particle<R>,
+    shapes: &Shapes<R>,
+) -> Option<ContactGeometry<R>> {
+    let reach = a.radius + b.radius;
+    if (a.pos - b.pos).norm_squared() >= reach * reach {
+        return None;
+    }
+    let m = if a.is_sphere() {
+        // The rule gives the normal from the sphere (a) to the polyhedron (b): flip it.
+        let mut m = shapes.polyhedron_sphere(b.poly, (&b.pos, &b.orient), &a.pos, a.radius)?;
+        m.normal = -m.normal;
+        m
+    } else if b.is_sphere() {
+        shapes.polyhedron_sphere(a.poly, (&a.pos, &a.orient), &b.pos, b.radius)?
+    } else {
+        shapes.polyhedron_polyhedron(a.poly, (&a.pos, &a.orient), b.poly, (&b.pos, &b.orient))?
+    };
+    Some(m.geometry())
+}
+
 /// Adds particle `me`'s wall contacts to `sum`, one by one after its particle
 /// contacts (the gather and the pair-once sum both call this, so the two add
 /// the same numbers in the same order).
@@ -284,10 +334,15 @@ pub fn add_walls<R: Real>(
     near: &[u32],
     walls: &Walls<R>,
     laws: &Laws<R>,
+    shapes: &Shapes<R>,
     time: f64,
     mut swap: Option<&mut SpringSwap<R>>,
-    touches: &mut Vec<WallTouch<R>>,
+    scratch: &mut Scratch<R>,
 ) {
+    if !me.is_sphere() {
+        return add_polyhedron_walls(sum, me, near, walls, laws, shapes, time, swap, scratch);
+    }
+    let touches = &mut scratch.touches;
     walls.contacts(&me.pos, me.radius, near, time, touches);
     let body = me.body();
     for t in touches.iter() {
@@ -302,6 +357,63 @@ pub fn add_walls<R: Real>(
             a: me.id,
             b: None,
             element: t.element,
+        });
+    }
+}
+
+/// A polyhedron's wall contacts. A face lying across two coplanar elements
+/// (two triangles of a mesh, or a floor and the gate beside it) touches both
+/// with the same normal: the two pieces are one contact, merged (deepest
+/// overlap, depth-weighted point over all the pieces' points), so the
+/// particle does not feel its weight twice (docs/PHYSICS.md, "Polyhedra").
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn add_polyhedron_walls<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    near: &[u32],
+    walls: &Walls<R>,
+    laws: &Laws<R>,
+    shapes: &Shapes<R>,
+    time: f64,
+    mut swap: Option<&mut SpringSwap<R>>,
+    scratch: &mut Scratch<R>,
+) {
+    let merged = &mut scratch.manifolds;
+    merged.clear();
+    // Normals closer than this (about 0.08 degrees) are the same plane.
+    let parallel = R::one() - R::of(1e-6);
+    for &e in near {
+        if !walls.present(walls.wall_of[e as usize] as usize, time) {
+            continue;
+        }
+        let Some(m) =
+            shapes.polyhedron_wall(me.poly, (&me.pos, &me.orient), &walls.elements[e as usize])
+        else {
+            continue;
+        };
+        match merged
+            .iter_mut()
+            .find(|(_, k)| k.normal.dot(&m.normal) > parallel)
+        {
+            Some((_, k)) => k.merge(&m),
+            None => merged.push((e, m)),
+        }
+    }
+    let body = me.body();
+    for (e, m) in merged.iter() {
+        let geo = m.geometry();
+        let law = laws.resolve(&laws.walls[me.material as usize], me.mass);
+        let spring = swap.as_mut().map(|w| w.slot(WALL_KEY | *e as u64));
+        let f = contact_force(&geo, &body, None, me.mass, &law, spring);
+        sum.force += f.force_on_a;
+        sum.torque += f.torque_on_a;
+        sum.contacts += 1;
+        sum.deepest = sum.deepest.max(Deepest {
+            ratio: (geo.overlap / me.radius).to_f64(),
+            a: me.id,
+            b: None,
+            element: *e,
         });
     }
 }

@@ -29,21 +29,23 @@ mod forces;
 mod neighbors;
 mod pairs;
 mod particles;
+mod shapes;
 mod walls;
 
 use dem_core::backend::{Backend, Discharge, Fields, Start, State, Summary};
 use dem_core::error::{RunError, SceneError};
-use dem_core::integrator::{drift, half_kick};
+use dem_core::integrator::{drift, free_rotation, half_kick, half_kick_spin};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
-use forces::{gather, Deepest, Laws, Springs};
+use forces::{gather, Deepest, Laws, Scratch, Springs};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use neighbors::NeighborList;
 use pairs::PairBuffer;
 use particles::Particle;
 use rayon::prelude::*;
+use shapes::Shapes;
 use std::time::{Duration, Instant};
-use walls::{WallTouch, Walls};
+use walls::Walls;
 
 /// Settings of the CPU backend that do not change the physics.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,6 +91,7 @@ pub struct CpuBackend<R: Real = f64> {
     options: CpuOptions,
     pool: std::sync::Arc<rayon::ThreadPool>,
     laws: Laws<R>,
+    shapes: Shapes<R>,
     walls: Walls<R>,
     particles: Vec<Particle<R>>,
     force: Vec<Vector3<R>>,
@@ -126,9 +129,15 @@ impl<R: Real> CpuBackend<R> {
         let mut backend = Self::without_particles(&model, options, max_radius)?;
         let mut particles = Vec::with_capacity(inits.len());
         const CHUNK: usize = 1 << 16;
+        let shapes = &backend.shapes;
         while !inits.is_empty() {
             let from = inits.len().saturating_sub(CHUNK);
-            particles.extend(inits[from..].iter().rev().map(Particle::from_init));
+            particles.extend(
+                inits[from..]
+                    .iter()
+                    .rev()
+                    .map(|p| Particle::from_init(p, shapes)),
+            );
             inits.truncate(from);
             inits.shrink_to_fit();
         }
@@ -175,6 +184,7 @@ impl<R: Real> CpuBackend<R> {
             options,
             pool,
             laws,
+            shapes: Shapes::new(&model.shapes, model.contact.polyhedra)?,
             walls: Walls::new(&model.walls),
             particles: Vec::new(),
             force: Vec::new(),
@@ -227,7 +237,7 @@ impl<R: Real> CpuBackend<R> {
         // Sequential sum: the same bits for any thread count.
         self.particles
             .iter()
-            .map(|p| p.kinetic_energy() + self.potential_energy(p))
+            .map(|p| p.kinetic_energy(&self.shapes) + self.potential_energy(p))
             .sum()
     }
 
@@ -257,7 +267,7 @@ impl<R: Real> CpuBackend<R> {
             lo = lo.min(h);
             hi = hi.max(h);
             mass += p.mass.to_f64();
-            kinetic += p.kinetic_energy();
+            kinetic += p.kinetic_energy(&self.shapes);
             rmax = rmax.max(p.radius.to_f64());
         }
         self.energy_scale = kinetic + mass * ((hi - lo).max(0.0) + g * 4.0 * rmax) + 1e-300;
@@ -277,15 +287,22 @@ impl<R: Real> CpuBackend<R> {
             return self.compute_forces_pairs_once();
         }
         let time = self.time();
-        let (particles, lists, walls, laws) =
-            (&self.particles, &self.lists, &self.walls, &self.laws);
+        let (particles, lists, walls, laws, shapes) = (
+            &self.particles,
+            &self.lists,
+            &self.walls,
+            &self.laws,
+            &self.shapes,
+        );
         let outputs = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
-        let run = |touches: &mut Vec<WallTouch<R>>,
+        let run = |scratch: &mut Scratch<R>,
                    i: usize,
                    f: &mut Vector3<R>,
                    t: &mut Vector3<R>,
                    springs: Option<&mut Springs<R>>| {
-            let g = gather(i, particles, lists, walls, laws, time, springs, touches);
+            let g = gather(
+                i, particles, lists, walls, laws, shapes, time, springs, scratch,
+            );
             *f = g.force;
             *t = g.torque;
             (g.contacts as usize, g.deepest)
@@ -296,13 +313,15 @@ impl<R: Real> CpuBackend<R> {
             Some(springs) => outputs
                 .zip(springs.par_iter_mut())
                 .enumerate()
-                .map_init(Vec::new, |touches, (i, ((f, t), s))| {
-                    run(touches, i, f, t, Some(s))
+                .map_init(Scratch::default, |scratch, (i, ((f, t), s))| {
+                    run(scratch, i, f, t, Some(s))
                 })
                 .reduce(none, combine),
             None => outputs
                 .enumerate()
-                .map_init(Vec::new, |touches, (i, (f, t))| run(touches, i, f, t, None))
+                .map_init(Scratch::default, |scratch, (i, (f, t))| {
+                    run(scratch, i, f, t, None)
+                })
                 .reduce(none, combine),
         });
         self.contacts = contacts;
@@ -313,17 +332,24 @@ impl<R: Real> CpuBackend<R> {
     fn compute_forces_pairs_once(&mut self) {
         let time = self.time();
         let pairs = self.pairs.as_mut().expect("pair-once mode");
-        let (particles, lists, walls, laws) =
-            (&self.particles, &self.lists, &self.walls, &self.laws);
-        let (pair_contacts, pair_deepest) = self.pool.install(|| pairs.evaluate(particles, laws));
+        let (particles, lists, walls, laws, shapes) = (
+            &self.particles,
+            &self.lists,
+            &self.walls,
+            &self.laws,
+            &self.shapes,
+        );
+        let (pair_contacts, pair_deepest) = self
+            .pool
+            .install(|| pairs.evaluate(particles, laws, shapes));
         let pairs = &*pairs;
         let (wall_contacts, wall_deepest) = self.pool.install(|| {
             self.force
                 .par_iter_mut()
                 .zip(self.torque.par_iter_mut())
                 .enumerate()
-                .map_init(Vec::new, |touches, (i, (f, t))| {
-                    let g = pairs.sum(i, particles, lists, walls, laws, time, touches);
+                .map_init(Scratch::default, |scratch, (i, (f, t))| {
+                    let g = pairs.sum(i, particles, lists, walls, laws, shapes, time, scratch);
                     *f = g.force;
                     *t = g.torque;
                     (g.contacts as usize, g.deepest)
@@ -337,21 +363,28 @@ impl<R: Real> CpuBackend<R> {
     /// Half kicks, and report the first particle whose velocity is no longer finite.
     fn half_kicks(&mut self) -> Option<u32> {
         let half_dt = R::of(0.5 * self.model.time_step);
-        let (force, torque) = (&self.force, &self.torque);
+        let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
         self.pool.install(|| {
             self.particles
                 .par_iter_mut()
                 .zip(force.par_iter().zip(torque.par_iter()))
                 .filter_map(|(p, (f, t))| {
-                    half_kick(
-                        &mut p.vel,
-                        &mut p.omega,
-                        f,
-                        t,
-                        R::one() / p.mass,
-                        R::one() / p.inertia,
-                        half_dt,
-                    );
+                    match p.anisotropic(shapes) {
+                        None => half_kick(
+                            &mut p.vel,
+                            &mut p.omega,
+                            f,
+                            t,
+                            R::one() / p.mass,
+                            R::one() / p.inertia,
+                            half_dt,
+                        ),
+                        Some(per_mass) => {
+                            p.vel += f * (half_dt / p.mass);
+                            let inv = per_mass.map(|i| R::one() / (i * p.mass));
+                            half_kick_spin(&mut p.omega, t, &p.orient, &inv, half_dt);
+                        }
+                    }
                     let finite = p.vel.iter().chain(p.omega.iter()).all(|c| c.is_finite());
                     (!finite).then_some(p.id)
                 })
@@ -372,11 +405,19 @@ impl<R: Real> CpuBackend<R> {
     /// Drift, and report the first particle whose state is no longer finite.
     fn drifts(&mut self) -> Option<u32> {
         let dt = R::of(self.model.time_step);
+        let shapes = &self.shapes;
         self.pool.install(|| {
             self.particles
                 .par_iter_mut()
                 .filter_map(|p| {
-                    drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt);
+                    match p.anisotropic(shapes) {
+                        None => drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt),
+                        Some(per_mass) => {
+                            p.pos += p.vel * dt;
+                            let inertia = per_mass * p.mass;
+                            free_rotation(&mut p.orient, &mut p.omega, &inertia, dt);
+                        }
+                    }
                     let finite = p
                         .pos
                         .iter()
@@ -414,7 +455,7 @@ impl<R: Real> CpuBackend<R> {
                     id: p.id,
                     mass: p.mass.to_f64(),
                 });
-                self.energy_ceiling -= p.kinetic_energy() + self.potential_energy(p);
+                self.energy_ceiling -= p.kinetic_energy(&self.shapes) + self.potential_energy(p);
             }
             keep.push(!gone);
         }
@@ -549,7 +590,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                 steps: self.steps,
                 particles: ps.len(),
                 contacts: self.contacts,
-                kinetic_energy: ps.iter().map(|p| p.kinetic_energy()).sum(),
+                kinetic_energy: ps.iter().map(|p| p.kinetic_energy(&self.shapes)).sum(),
                 discharged_count: self.discharges.len(),
                 discharged_mass: self.discharges.iter().fold(0.0, |m, d| m + d.mass),
             },
@@ -603,8 +644,11 @@ impl<R: Real> Backend for CpuBackend<R> {
         if model.without_particles() != self.model {
             *self = Self::new(model, self.options)?;
         }
-        let mut particles: Vec<Particle<R>> =
-            model.particles.iter().map(Particle::from_init).collect();
+        let mut particles: Vec<Particle<R>> = model
+            .particles
+            .iter()
+            .map(|p| Particle::from_init(p, &self.shapes))
+            .collect();
         let mut steps = 0;
         if let Some(s) = saved {
             let n = s.ids.len();

@@ -8,10 +8,11 @@
 //! for evaluating each contact once instead of twice (about 20 % faster).
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
 
-use crate::forces::{add_walls, pair_contact, Deepest, Gathered, Laws};
+use crate::forces::{add_walls, pair_contact, Deepest, Gathered, Laws, Scratch};
 use crate::neighbors::NeighborList;
 use crate::particles::Particle;
-use crate::walls::{WallTouch, Walls};
+use crate::shapes::Shapes;
+use crate::walls::Walls;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -82,13 +83,18 @@ impl<R: Real> PairBuffer<R> {
     }
 
     /// Pass 1: every pair once. Returns the pair contacts and the deepest overlap.
-    pub fn evaluate(&mut self, particles: &[Particle<R>], laws: &Laws<R>) -> (usize, Deepest) {
+    pub fn evaluate(
+        &mut self,
+        particles: &[Particle<R>],
+        laws: &Laws<R>,
+        shapes: &Shapes<R>,
+    ) -> (usize, Deepest) {
         self.results
             .par_iter_mut()
             .zip(self.pairs.par_iter())
             .map(|(slot, &(i, j))| {
                 let (a, b) = (&particles[i as usize], &particles[j as usize]);
-                let Some((f, deepest)) = pair_contact(a, b, laws, None) else {
+                let Some((f, deepest)) = pair_contact(a, b, laws, shapes, None) else {
                     slot.touching = false;
                     return (0, Deepest::NONE);
                 };
@@ -113,8 +119,9 @@ impl<R: Real> PairBuffer<R> {
         lists: &NeighborList<R>,
         walls: &Walls<R>,
         laws: &Laws<R>,
+        shapes: &Shapes<R>,
         time: f64,
-        touches: &mut Vec<WallTouch<R>>,
+        scratch: &mut Scratch<R>,
     ) -> Gathered<R> {
         let me = &particles[i];
         let mut sum = Gathered {
@@ -156,9 +163,10 @@ impl<R: Real> PairBuffer<R> {
             lists.walls.of(i),
             walls,
             laws,
+            shapes,
             time,
             None,
-            touches,
+            scratch,
         );
         sum
     }

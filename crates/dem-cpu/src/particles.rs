@@ -1,29 +1,35 @@
 //! Particle state on the CPU: one compact record per particle, in the
 //! backend's real type.
 
+use crate::shapes::{Shapes, SPHERE};
 use dem_core::contact_law::Body;
 use dem_core::model::ParticleInit;
 use dem_core::real::{vec_of, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-/// One particle's motion and constants (136 bytes in f64).
+/// One particle's motion and constants (144 bytes in f64).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Particle<R: Real> {
     pub pos: Vector3<R>,
     pub vel: Vector3<R>,
     pub omega: Vector3<R>,
     pub orient: UnitQuaternion<R>,
+    /// Bounding radius.
     pub radius: R,
     pub mass: R,
+    /// Moment of inertia (the mean principal moment of an anisotropic body,
+    /// whose full moments are in its shape).
     pub inertia: R,
     pub material: u32,
+    /// Index into `Shapes::polyhedra`, or `shapes::SPHERE`.
+    pub poly: u32,
     /// Stable id (the index in the model's particle list); sets the canonical
     /// order of a pair so that both sides compute it identically.
     pub id: u32,
 }
 
 impl<R: Real> Particle<R> {
-    pub fn from_init(p: &ParticleInit) -> Self {
+    pub fn from_init(p: &ParticleInit, shapes: &Shapes<R>) -> Self {
         let q = p.orientation.quaternion();
         Self {
             pos: vec_of(p.position.into()),
@@ -35,10 +41,11 @@ impl<R: Real> Particle<R> {
                 R::of(q.j),
                 R::of(q.k),
             )),
-            radius: R::of(p.shape.bounding_radius()),
+            radius: R::of(p.radius),
             mass: R::of(p.mass),
-            inertia: R::of(p.inertia),
+            inertia: R::of(p.inertia.mean()),
             material: p.material as u32,
+            poly: shapes.poly_of_shape[p.shape as usize],
             id: p.id,
         }
     }
@@ -54,11 +61,31 @@ impl<R: Real> Particle<R> {
         }
     }
 
+    #[inline(always)]
+    pub fn is_sphere(&self) -> bool {
+        self.poly == SPHERE
+    }
+
+    /// Principal moments per unit mass if this body's differ.
+    #[inline(always)]
+    pub fn anisotropic<'a>(&self, shapes: &'a Shapes<R>) -> Option<&'a Vector3<R>> {
+        if self.is_sphere() {
+            None
+        } else {
+            shapes.polyhedra[self.poly as usize].anisotropic.as_ref()
+        }
+    }
+
     /// Kinetic energy, translational plus rotational, J.
-    pub fn kinetic_energy(&self) -> f64 {
+    pub fn kinetic_energy(&self, shapes: &Shapes<R>) -> f64 {
         let half = R::of(0.5);
-        (half * self.mass * self.vel.norm_squared()
-            + half * self.inertia * self.omega.norm_squared())
-        .to_f64()
+        let spin = match self.anisotropic(shapes) {
+            None => self.inertia * self.omega.norm_squared(),
+            Some(per_mass) => {
+                let w = self.orient.inverse_transform_vector(&self.omega);
+                w.component_mul(&w).dot(per_mass) * self.mass
+            }
+        };
+        (half * self.mass * self.vel.norm_squared() + half * spin).to_f64()
     }
 }

@@ -74,7 +74,7 @@ pub struct GpuParams {
 impl GpuParticle {
     pub fn from_init(p: &ParticleInit) -> Self {
         let q = p.orientation.quaternion();
-        let r = p.shape.bounding_radius() as f32;
+        let r = p.radius as f32;
         Self {
             pos_radius: [
                 p.position.x as f32,
@@ -92,7 +92,7 @@ impl GpuParticle {
                 p.angular_velocity.x as f32,
                 p.angular_velocity.y as f32,
                 p.angular_velocity.z as f32,
-                (1.0 / p.inertia) as f32,
+                (1.0 / p.inertia.mean()) as f32,
             ],
             orientation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
         }

@@ -1,20 +1,28 @@
 //! `dem-validate bench`: particle-steps per second on a settled bed of N
-//! spheres of the lab hopper's bead material, in a box whose footprint grows
+//! spheres of the lab hopper's bead material (or of its dodecahedra,
+//! `--shape dodecahedra`), in a box whose footprint grows
 //! with N so that the bed is always about 18 diameters deep (like the
 //! LIGGGHTS anchor's bed: shared/anchors/liggghts/RESULTS.md).
 
 use crate::{Failure, Precision};
 use clap::Args;
-use dem_core::bed::{bed_scene, DT};
+use dem_core::bed::{bed_of, BedParticles, DT};
+use dem_core::scene::{PolyhedronContact, Scene};
 use dem_core::{Backend, Fields, Model, Real, Start};
 use dem_cpu::{CpuBackend, CpuOptions, DEFAULT_SKIN};
 use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct BenchArgs {
-    /// Number of spheres.
+    /// Number of particles.
     #[arg(long, default_value_t = 2000)]
     pub n: usize,
+    /// What the bed is made of.
+    #[arg(long, value_enum, default_value_t = BedShape::Spheres)]
+    pub shape: BedShape,
+    /// Polyhedron contact: the separating-axis rule or parry3d (exact, slow).
+    #[arg(long, value_enum, default_value_t = Rule::SeparatingAxis)]
+    pub rule: Rule,
     /// Timed steps.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
@@ -33,6 +41,32 @@ pub struct BenchArgs {
     /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only).
     #[arg(long)]
     pub pairs_once: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BedShape {
+    Spheres,
+    Dodecahedra,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    SeparatingAxis,
+    Exact,
+}
+
+/// The bench bed with restitution `e` (a low one settles it faster).
+fn bed(args: &BenchArgs, e: f64) -> Scene {
+    let particles = match args.shape {
+        BedShape::Spheres => BedParticles::Spheres,
+        BedShape::Dodecahedra => BedParticles::Dodecahedra,
+    };
+    let mut scene = bed_of(args.n, e, particles);
+    scene.contact.polyhedra = match args.rule {
+        Rule::SeparatingAxis => PolyhedronContact::SeparatingAxis,
+        Rule::Exact => PolyhedronContact::Exact,
+    };
+    scene
 }
 
 /// Peak resident memory of this process so far, bytes (Linux).
@@ -62,16 +96,16 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         pairs_once: args.pairs_once,
     };
     let rss_start = peak_rss().unwrap_or(0);
-    let timed_model = Model::from_scene(&bed_scene(args.n, 0.45), "bench bed")?;
+    let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
     let settle_steps = (args.settle / DT).round() as u64;
     let mut sim = if settle_steps > 0 {
         eprintln!(
-            "settling {} spheres for {} s ({} steps, e = 0.1)...",
-            args.n, args.settle, settle_steps
+            "settling {} {:?} for {} s ({} steps, e = 0.1)...",
+            args.n, args.shape, args.settle, settle_steps
         );
-        let settle_model = Model::from_scene(&bed_scene(args.n, 0.1), "bench bed")?;
+        let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
         let mut settling = CpuBackend::<R>::from_model(
             settle_model,
             CpuOptions {
@@ -110,6 +144,10 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         .unwrap_or(1);
     let rss = peak_rss().unwrap_or(0);
     println!("n                      {}", args.n);
+    println!(
+        "shape                  {:?} ({:?} contact)",
+        args.shape, args.rule
+    );
     println!("precision              {}", std::any::type_name::<R>());
     println!("threads                {threads}");
     println!("skin                   {} d", args.skin);
@@ -144,11 +182,11 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         .collect();
     println!("stages                 {}", stages.join(", "));
     println!(
-        "state_bytes_per_sphere {:.0}",
+        "state_bytes_per_particle {:.0}",
         sim.state_bytes() as f64 / args.n as f64
     );
     println!(
-        "peak_rss_bytes_per_sphere {:.0} (peak {:.1} MiB, {:.1} MiB before building)",
+        "peak_rss_bytes_per_particle {:.0} (peak {:.1} MiB, {:.1} MiB before building)",
         (rss.saturating_sub(rss_start)) as f64 / args.n as f64,
         rss as f64 / 1048576.0,
         rss_start as f64 / 1048576.0

@@ -219,3 +219,85 @@ fn runaway_overlap_stops_the_run_and_keeps_what_was_written() {
     );
     assert!(read(&out.join("discharge_events.csv")).starts_with("time_s,id,mass_kg"));
 }
+
+#[test]
+fn bad_polyhedra_are_refused_with_their_place() {
+    let hull = |vertices: &str, convex: bool| {
+        format!(
+            r#"Particle(shape: Hull(vertices: [{vertices}], convex: {convex}), material: "bead", position: (0.0, 0.0, 0.05))"#
+        )
+    };
+    // Too few points, all in one plane, a point inside the hull when the user said convex.
+    let cases = [
+        (
+            hull("(0,0,0), (0.01,0,0), (0,0.01,0)", false),
+            vec!["particles[0].shape", "4"],
+        ),
+        (
+            hull("(0,0,0), (0.01,0,0), (0,0.01,0), (0.01,0.01,0)", false),
+            vec!["particles[0].shape", "volume"],
+        ),
+        (
+            hull(
+                "(0,0,0), (0.01,0,0), (0,0.01,0), (0,0,0.01), (0.002,0.002,0.002)",
+                true,
+            ),
+            vec!["particles[0].shape", "vertex 4", "convex: false"],
+        ),
+    ];
+    for (k, (particle, needles)) in cases.iter().enumerate() {
+        let text = scene(MATERIAL, particle, "");
+        let (o, _) = run_scene(&format!("bad-hull-{k}"), &text, &[]);
+        assert_bad_input(&o, needles);
+    }
+    let missing = r#"Particle(shape: File(path: "no-such.stl"), material: "bead", position: (0.0, 0.0, 0.05))"#;
+    let (o, _) = run_scene("missing-shape-file", &scene(MATERIAL, missing, ""), &[]);
+    assert_bad_input(&o, &["particles[0].shape.path", "no-such.stl"]);
+    let size = r#"Particle(shape: Platonic(solid: Cube, size: Circumradius(-1.0)), material: "bead", position: (0.0, 0.0, 0.05))"#;
+    let (o, _) = run_scene("negative-size", &scene(MATERIAL, size, ""), &[]);
+    assert_bad_input(&o, &["particles[0].shape.size", "-1"]);
+}
+
+#[test]
+fn a_cube_resting_in_a_corner_of_the_floor_is_refused_when_it_overlaps() {
+    // Cube of edge 8 mm (circumradius 6.93 mm) with its centre 3 mm above the floor:
+    // its bottom face is 1 mm into it.
+    let cube = r#"Particle(shape: Platonic(solid: Cube, size: Circumradius(0.006928)), material: "bead", position: (0.0, 0.0, 0.003))"#;
+    let (o, _) = run_scene("cube-in-floor", &scene(MATERIAL, cube, ""), &[]);
+    assert_bad_input(&o, &["particle 0", "floor"]);
+}
+
+#[test]
+fn polyhedra_from_a_shape_file_run_from_the_command_line() {
+    // The unit cube of data/shapes/cube.obj scaled to 8 mm, dropped beside a sphere.
+    let dir = scratch("shape-file");
+    let shapes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/shapes/cube.obj");
+    std::fs::copy(&shapes, dir.join("cube.obj")).unwrap();
+    let particles = format!(
+        r#"Particle(shape: File(path: "cube.obj", scale: 0.008), material: "bead", position: (0.0, 0.0, 0.02)),
+           {}"#,
+        bead_at(0.03).replace("(0.0, 0.0, 0.03)", "(0.02, 0.0, 0.03)")
+    );
+    let text = scene(MATERIAL, &particles, "");
+    let path = dir.join("scene.ron");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.join("out");
+    let o = bin()
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary = read(&out.join("summary.json"));
+    assert!(summary.contains("\"particles_left\": 2"), "{summary}");
+}

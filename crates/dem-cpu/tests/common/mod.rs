@@ -4,7 +4,8 @@
 use dem_core::contact_law::TangentialModel;
 use dem_core::material::{Material, Stiffness};
 use dem_core::scene::{
-    ContactModel, Limits, Output, ParticleSource, Scene, Shape, Wall, WallShape,
+    ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
+    Scene, Shape, Wall, WallShape,
 };
 use dem_core::{Backend, Fields, Model, State};
 use dem_cpu::{CpuBackend, CpuOptions};
@@ -40,6 +41,27 @@ pub fn sphere(p: [f64; 3], v: [f64; 3], w: [f64; 3]) -> ParticleSource {
     }
 }
 
+/// A platonic solid of circumradius `r` at `p`, turned by quaternion `q` (w, x, y, z).
+pub fn platonic(
+    solid: PlatonicSolid,
+    r: f64,
+    p: [f64; 3],
+    v: [f64; 3],
+    q: [f64; 4],
+) -> ParticleSource {
+    ParticleSource::Particle {
+        shape: Shape::Platonic {
+            solid,
+            size: PolyhedronSize::Circumradius(r),
+        },
+        material: "bead".into(),
+        position: p,
+        velocity: v,
+        angular_velocity: [0.0; 3],
+        orientation: q,
+    }
+}
+
 pub fn floor() -> Wall {
     Wall {
         name: "floor".into(),
@@ -59,6 +81,7 @@ pub struct Setup {
     pub walls: Vec<Wall>,
     pub tangential: TangentialModel,
     pub rolling: bool,
+    pub polyhedra: PolyhedronContact,
 }
 
 impl Setup {
@@ -71,6 +94,7 @@ impl Setup {
             walls: vec![],
             tangential: TangentialModel::StickSlip,
             rolling: false,
+            polyhedra: PolyhedronContact::SeparatingAxis,
         }
     }
 
@@ -86,6 +110,7 @@ impl Setup {
             contact: ContactModel {
                 tangential: self.tangential,
                 rolling_resistance: self.rolling,
+                polyhedra: self.polyhedra,
             },
             particles: self.particles.clone(),
             walls: self.walls.clone(),
