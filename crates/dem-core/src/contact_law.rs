@@ -39,6 +39,10 @@ pub struct ContactGeometry<R: Real> {
     pub overlap: R,
     /// Point where the force acts.
     pub point: Vector3<R>,
+    /// Area of the contact patch (a polyhedron's face on a face or a wall):
+    /// it sets the patch's twisting friction and rocking damping. Zero for a
+    /// point contact (spheres, a vertex or an edge), which has neither.
+    pub patch_area: R,
 }
 
 /// Sphere-sphere contact: the point is the middle of the overlap lens.
@@ -63,6 +67,7 @@ pub fn sphere_sphere<R: Real>(
         normal,
         overlap,
         point,
+        patch_area: R::zero(),
     })
 }
 
@@ -220,6 +225,11 @@ pub fn contact_force<R: Real>(
         torque_on_a += m_roll;
         torque_on_b -= m_roll;
     }
+    if geo.patch_area > R::zero() {
+        let m_patch = patch_torque(geo, a, b, fn_mag, law);
+        torque_on_a += m_patch;
+        torque_on_b -= m_patch;
+    }
 
     ContactForce {
         force_on_a,
@@ -227,6 +237,43 @@ pub fn contact_force<R: Real>(
         torque_on_b,
         normal_force: fn_mag,
     }
+}
+
+/// The torque of a contact patch, which a force at one point lacks
+/// (docs/PHYSICS.md, section 13), modelling the patch as a disc of its area A:
+/// - twisting friction: the Coulomb torque of a patch sliding round its
+///   centre, M_t = -mu |F_N| r_t along the relative spin about the normal, with
+///   r_t = (2/3) sqrt(A/pi), limited like the stick-slip law to what stops that
+///   spin within a step. Without it a polyhedron resting on a face spins for ever.
+/// - rocking damping: the dashpot spread over the patch resists rocking with
+///   M_r = -C_n <x^2> w_t, <x^2> = A/(4 pi) the disc's second moment per area
+///   and w_t the relative spin about axes in the patch; the rocking stiffness
+///   K_n <x^2> comes already from the moving force point.
+#[inline(always)]
+fn patch_torque<R: Real>(
+    geo: &ContactGeometry<R>,
+    a: &Body<R>,
+    b: Option<&Body<R>>,
+    fn_mag: R,
+    law: &ContactLaw<R>,
+) -> Vector3<R> {
+    let n = geo.normal;
+    let (w_rel, i_eff) = match b {
+        Some(b) => (
+            a.omega - b.omega,
+            a.inertia * b.inertia / (a.inertia + b.inertia),
+        ),
+        None => (a.omega, a.inertia),
+    };
+    let w_n = w_rel.dot(&n);
+    let inv_pi = R::of(std::f64::consts::FRAC_1_PI);
+    let rocking = (w_rel - n * w_n) * (-law.cn * geo.patch_area * inv_pi * R::of(0.25));
+    if w_n == R::zero() {
+        return rocking;
+    }
+    let lever = R::of(2.0 / 3.0) * (geo.patch_area * inv_pi).sqrt();
+    let mag = (law.friction * fn_mag.abs() * lever).min(i_eff * w_n.abs() * law.inv_dt);
+    rocking + n * (-mag * w_n.signum())
 }
 
 /// Constant rolling resistance: M_r = -mu_r |F_N| R_eff along the relative
@@ -342,6 +389,7 @@ mod tests {
             normal: Vector3::z(),
             overlap: 1e-3,
             point: Vector3::new(0.0, 0.0, -1.0),
+            patch_area: 0.0,
         };
         let mut a = body(0.0, 2.0);
         a.pos = Vector3::zeros();
@@ -357,6 +405,7 @@ mod tests {
             normal: Vector3::z(),
             overlap: 1e-3,
             point: Vector3::new(0.0, 0.0, -1.0),
+            patch_area: 0.0,
         };
         let mut l = law();
         l.tangential = TangentialLaw::CundallStrack { kt: 1e4, ct: 0.0 };
@@ -380,6 +429,7 @@ mod tests {
             normal: Vector3::z(),
             overlap: 1e-3,
             point: Vector3::new(0.0, 0.0, -1.0),
+            patch_area: 0.0,
         };
         let mut l = law();
         l.rolling_friction = 0.01;

@@ -63,6 +63,7 @@ impl<R: Real> WallElement<R> {
                     normal: *normal,
                     overlap,
                     point: p - normal * (r - overlap * R::of(0.5)),
+                    patch_area: R::zero(),
                 };
                 Some((geo, Region::Face))
             }
@@ -81,6 +82,7 @@ impl<R: Real> WallElement<R> {
                     normal: n,
                     overlap,
                     point: p - n * (r - overlap * R::of(0.5)),
+                    patch_area: R::zero(),
                 };
                 Some((geo, region))
             }

@@ -33,7 +33,7 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<(Vec<Vector3<f64>>, Vec<[u
 
 use crate::geometry::WallElement;
 use crate::polyhedron::ConvexPolyhedron;
-use crate::polyhedron_contact::{Manifold, Pose};
+use crate::polyhedron_contact::{patch_integrals, Manifold, Pose};
 use parry3d_f64::math::{Matrix as PMat, Pose as PPose, Rotation as PRot};
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d_f64::shape::{
@@ -98,15 +98,24 @@ fn rule_on_parry(
         overlap: 0.0,
         weighted_sum: Vector3::zeros(),
         weight: 0.0,
+        patch_moment: Vector3::zeros(),
+        patch_weight: 0.0,
+        patch_area: 0.0,
     };
     let mut deepest = extra;
+    // The clipped points, penetrating or not, are the corners of parry's patch.
+    let mut corners: Vec<(Vector3<f64>, f64)> = Vec::new();
     for pt in &m.points {
         let depth = -pt.dist;
+        let point = from_parry((*pos1 * pt.local_p1 + *pos2 * pt.local_p2) * 0.5);
+        let known = pt.fid1 != PackedFeatureId::UNKNOWN || pt.fid2 != PackedFeatureId::UNKNOWN;
+        if known && depth.is_finite() {
+            corners.push((point, depth));
+        }
         if depth.is_nan() || depth <= 0.0 {
             continue;
         }
-        let point = from_parry((*pos1 * pt.local_p1 + *pos2 * pt.local_p2) * 0.5);
-        if pt.fid1 == PackedFeatureId::UNKNOWN && pt.fid2 == PackedFeatureId::UNKNOWN {
+        if !known {
             if deepest.is_none_or(|(_, d)| depth > d) {
                 deepest = Some((point, depth));
             }
@@ -121,6 +130,20 @@ fn rule_on_parry(
             sum.overlap = sum.overlap.max(depth);
             sum.weighted_sum += point * depth;
             sum.weight += depth;
+        }
+    }
+    if corners.len() >= 3 {
+        // parry gives the corners unordered: order them round their centre.
+        let centre = corners.iter().map(|c| c.0).sum::<Vector3<f64>>() / corners.len() as f64;
+        let u = (corners[0].0 - centre).normalize();
+        let v = normal.cross(&u);
+        let angle = |p: &Vector3<f64>| (p - centre).dot(&v).atan2((p - centre).dot(&u));
+        corners.sort_by(|x, y| angle(&x.0).total_cmp(&angle(&y.0)));
+        let (moment, weight, area) = patch_integrals(&corners, &normal);
+        if moment.iter().all(|c| c.is_finite()) {
+            sum.patch_moment = moment;
+            sum.patch_weight = weight;
+            sum.patch_area = area;
         }
     }
     (sum.weight > 0.0).then_some(sum)

@@ -162,23 +162,43 @@ pub struct Manifold<R: Real> {
     pub weighted_sum: Vector3<R>,
     /// sum d_i.
     pub weight: R,
+    /// The integral of d p over the contact patch (the incident face inside the
+    /// reference face and below its plane, d the local depth, p the point
+    /// halfway between the surfaces).
+    pub patch_moment: Vector3<R>,
+    /// The integral of d over the patch.
+    pub patch_weight: R,
+    /// The patch's area (projected on the reference plane).
+    pub patch_area: R,
 }
 
 impl<R: Real> Manifold<R> {
-    /// Normal, overlap and the depth-weighted centroid as the force point.
+    /// Normal, overlap and force point: the depth-weighted centroid of the
+    /// patch, or of the points for a contact without one (a vertex or an edge).
     pub fn geometry(&self) -> ContactGeometry<R> {
+        let point = if self.patch_weight > R::zero() {
+            self.patch_moment / self.patch_weight
+        } else {
+            self.weighted_sum / self.weight
+        };
         ContactGeometry {
             normal: self.normal,
             overlap: self.overlap,
-            point: self.weighted_sum / self.weight,
+            point,
+            patch_area: self.patch_area,
         }
     }
 
     /// Adds the points of another piece of the same contact (same normal).
+    /// The patch integrals add exactly, so a face split over two triangles
+    /// gives the force point of the whole face.
     pub fn merge(&mut self, other: &Manifold<R>) {
         self.overlap = self.overlap.max(other.overlap);
         self.weighted_sum += other.weighted_sum;
         self.weight += other.weight;
+        self.patch_moment += other.patch_moment;
+        self.patch_weight += other.patch_weight;
+        self.patch_area += other.patch_area;
     }
 }
 
@@ -236,6 +256,9 @@ struct PointSum<R: Real> {
     overlap: R,
     weighted_sum: Vector3<R>,
     weight: R,
+    patch_moment: Vector3<R>,
+    patch_weight: R,
+    patch_area: R,
 }
 
 impl<R: Real> PointSum<R> {
@@ -244,7 +267,25 @@ impl<R: Real> PointSum<R> {
             overlap: R::zero(),
             weighted_sum: Vector3::zeros(),
             weight: R::zero(),
+            patch_moment: Vector3::zeros(),
+            patch_weight: R::zero(),
+            patch_area: R::zero(),
         }
+    }
+
+    /// Adds the patch of `polygon` (a convex loop of the incident face) below
+    /// the reference plane `n.x = offset`: depth d = offset - n.x, halfway
+    /// point m = x + n d/2.
+    fn add_patch(&mut self, polygon: &ClipLoop<R>, n: &Vector3<R>, offset: R) {
+        let mut points = [(Vector3::zeros(), R::zero()); CLIP_CAPACITY];
+        for (i, x) in polygon.points[..polygon.len].iter().enumerate() {
+            let d = offset - n.dot(x);
+            points[i] = (x + n * (d * R::of(0.5)), d);
+        }
+        let (moment, weight, area) = patch_integrals(&points[..polygon.len], n);
+        self.patch_moment += moment;
+        self.patch_weight += weight;
+        self.patch_area += area;
     }
 
     /// Adds a point at depth `depth`; points that do not penetrate weigh nothing.
@@ -264,8 +305,57 @@ impl<R: Real> PointSum<R> {
             overlap: self.overlap,
             weighted_sum: pa.rotation * self.weighted_sum + pa.position * self.weight,
             weight: self.weight,
+            patch_moment: pa.rotation * self.patch_moment + pa.position * self.patch_weight,
+            patch_weight: self.patch_weight,
+            patch_area: self.patch_area,
         }
     }
+}
+
+/// The patch integrals of a convex polygon given as its corners' halfway
+/// points m_i and depths d_i (both linear over it): the part with d >= 0 is
+/// fanned into triangles, over each of which (A its area projected on the
+/// plane normal to `n`)
+///   int d dA   = A (d0 + d1 + d2) / 3,
+///   int d m dA = A / 12 ((d0 + d1 + d2)(m0 + m1 + m2) + d0 m0 + d1 m1 + d2 m2),
+/// exactly. Returns (int d m dA, int d dA, area). Additive: a polygon cut in
+/// two gives the sums of the whole.
+pub(crate) fn patch_integrals<R: Real>(
+    corners: &[(Vector3<R>, R)],
+    n: &Vector3<R>,
+) -> (Vector3<R>, R, R) {
+    // Clip to d >= 0 (Sutherland-Hodgman on the depth).
+    let mut below = [(Vector3::zeros(), R::zero()); CLIP_CAPACITY];
+    let mut len = 0;
+    for i in 0..corners.len() {
+        let (mp, dp) = corners[i];
+        let (mq, dq) = corners[if i + 1 == corners.len() { 0 } else { i + 1 }];
+        if dp >= R::zero() && len < CLIP_CAPACITY {
+            below[len] = (mp, dp);
+            len += 1;
+        }
+        if (dp >= R::zero()) != (dq >= R::zero()) && len < CLIP_CAPACITY {
+            let t = dp / (dp - dq);
+            below[len] = (mp + (mq - mp) * t, R::zero());
+            len += 1;
+        }
+    }
+    let (mut moment, mut weight, mut area) = (Vector3::zeros(), R::zero(), R::zero());
+    if len < 3 {
+        return (moment, weight, area);
+    }
+    let third = R::one() / R::of(3.0);
+    let twelfth = R::one() / R::of(12.0);
+    let (m0, d0) = below[0];
+    for i in 1..len - 1 {
+        let ((m1, d1), (m2, d2)) = (below[i], below[i + 1]);
+        let a = n.dot(&(m1 - m0).cross(&(m2 - m0))).abs() * R::of(0.5);
+        let sum_d = d0 + d1 + d2;
+        area += a;
+        weight += a * sum_d * third;
+        moment += ((m0 + m1 + m2) * sum_d + m0 * d0 + m1 * d1 + m2 * d2) * (a * twelfth);
+    }
+    (moment, weight, area)
 }
 
 /// A small polygon on the stack, of at most `N` points.
@@ -653,6 +743,7 @@ fn clip_and_sum<R: Real>(
         }
         sum.add(&(p + n * (depth * R::of(0.5))), depth);
     }
+    sum.add_patch(clipped, n, offset);
     (sum, deepest)
 }
 
@@ -963,6 +1054,16 @@ fn polyhedron_plane<R: Real>(
     if sum.weight <= R::zero() {
         return None;
     }
+    // The patch: the face most facing the plane, below it (the plane is the
+    // reference face, of unbounded extent).
+    let identity = RigidMap::identity();
+    let incident = most_antiparallel_face(a, &identity, &n);
+    let face = FaceLoop::of_face(a, incident, &identity);
+    let mut polygon = ClipLoop::empty();
+    for i in 0..face.len {
+        polygon.push(face.points[i]);
+    }
+    sum.add_patch(&polygon, &n, -centre_height);
     // The wall's own normal, not rotated there and back.
     let mut m = sum.into_world(&n, pa);
     m.normal = *normal;
@@ -1259,7 +1360,15 @@ mod tests {
         let reach = 0.5 + 3f64.sqrt() / 2.0 - d;
         let pb = turning(Vector3::new(reach, 0.1, -0.2), corner, -Vector3::x());
         let m = both_orders(&c, &at(0.0, 0.0, 0.0), &c, &pb);
-        assert_contact(&m, -Vector3::x(), d, Vector3::new(0.5 - d / 2.0, 0.1, -0.2));
+        let g = m.geometry();
+        assert_relative_eq!(g.normal, -Vector3::x(), epsilon = 1e-12);
+        assert_relative_eq!(g.overlap, d, epsilon = 1e-12);
+        // The patch is the corner's small triangle of the incident face below the
+        // reference plane (sides of order d): its depth-weighted centroid lies
+        // within d of the corner's halfway point.
+        let corner_point = Vector3::new(0.5 - d / 2.0, 0.1, -0.2);
+        assert!((g.point - corner_point).norm() < d, "{}", g.point);
+        assert!(m.patch_area < 10.0 * d * d);
     }
 
     fn floor() -> WallElement<f64> {
@@ -1443,7 +1552,13 @@ mod tests {
         let g = m.geometry();
         assert_relative_eq!(g.normal, Vector3::z(), epsilon = 1e-12);
         assert_relative_eq!(g.overlap, d, epsilon = 1e-12);
-        assert_relative_eq!(g.point, Vector3::new(0.0, 0.25, -d / 2.0), epsilon = 1e-9);
+        // The patch: the sliver of the incident face below the strip (width of
+        // order d along x), from y = 0 to 0.5: its centroid within d of the edge's middle.
+        assert!(
+            (g.point - Vector3::new(0.0, 0.25, -d / 2.0)).norm() < d,
+            "{}",
+            g.point
+        );
     }
 
     #[test]

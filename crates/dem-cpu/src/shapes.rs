@@ -164,5 +164,8 @@ fn cast_manifold<R: Real>(m: Manifold<f64>) -> Manifold<R> {
         overlap: R::of(m.overlap),
         weighted_sum: vec_of(m.weighted_sum.into()),
         weight: R::of(m.weight),
+        patch_moment: vec_of(m.patch_moment.into()),
+        patch_weight: R::of(m.patch_weight),
+        patch_area: R::of(m.patch_area),
     }
 }
