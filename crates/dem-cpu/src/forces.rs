@@ -95,7 +95,7 @@ impl<R: Real> Laws<R> {
 
     /// Coefficients of a particle-particle pair of these materials.
     #[inline(always)]
-    pub fn pair(&self, a: u32, b: u32) -> &PairLaw<R> {
+    pub fn pair(&self, a: u16, b: u16) -> &PairLaw<R> {
         &self.pairs[a as usize * self.materials + b as usize]
     }
 
@@ -300,7 +300,8 @@ pub fn pair_contact<R: Real>(
 
 /// The contact of two particles of which at least one is a polyhedron, behind
 /// the bounding-sphere test (most listed pairs of polyhedra do not touch).
-#[inline]
+/// Kept out of line so that the sphere path's loop stays small.
+#[inline(never)]
 fn shaped_contact<R: Real>(
     a: &Particle<R>,
     b: &Particle<R>,
@@ -367,7 +368,7 @@ pub fn add_walls<R: Real>(
 /// overlap, depth-weighted point over all the pieces' points), so the
 /// particle does not feel its weight twice (docs/PHYSICS.md, "Polyhedra").
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(never)]
 fn add_polyhedron_walls<R: Real>(
     sum: &mut Gathered<R>,
     me: &Particle<R>,

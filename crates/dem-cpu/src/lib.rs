@@ -56,8 +56,10 @@ pub struct CpuOptions {
     pub skin: f64,
     /// Evaluate each pair once into a buffer (80 bytes per listed pair: 2 to 3
     /// times the memory) instead of from both sides; the same results to the bit. Stick-slip
-    /// scenes only: a Cundall-Strack scene ignores it.
-    pub pairs_once: bool,
+    /// scenes only: a Cundall-Strack scene ignores it. `None` chooses: on when the
+    /// scene has polyhedra (their contact costs far more than the buffer: 1.8 times
+    /// faster, docs/BENCHMARKS.md), off for spheres alone (memory first).
+    pub pairs_once: Option<bool>,
 }
 
 impl Default for CpuOptions {
@@ -65,7 +67,7 @@ impl Default for CpuOptions {
         Self {
             threads: 0,
             skin: DEFAULT_SKIN,
-            pairs_once: false,
+            pairs_once: None,
         }
     }
 }
@@ -163,6 +165,17 @@ impl<R: Real> CpuBackend<R> {
                     "use fewer threads",
                 )
             })?;
+        if model.materials.len() > u16::MAX as usize {
+            return Err(SceneError::new(
+                "materials",
+                format!(
+                    "{} materials; the CPU backend takes at most {}",
+                    model.materials.len(),
+                    u16::MAX
+                ),
+                "use fewer materials",
+            ));
+        }
         let gravity = vec_of(model.gravity.into());
         let laws = Laws::new(
             &model.materials,
@@ -191,8 +204,9 @@ impl<R: Real> CpuBackend<R> {
             torque: Vec::new(),
             springs: None,
             lists: NeighborList::new(skin),
-            pairs: (options.pairs_once && !model.contact.tangential.has_history())
-                .then(PairBuffer::default),
+            pairs: (options.pairs_once.unwrap_or(model.has_polyhedra())
+                && !model.contact.tangential.has_history())
+            .then(PairBuffer::default),
             steps: 0,
             contacts: 0,
             deepest: Deepest::NONE,

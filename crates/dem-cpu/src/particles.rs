@@ -7,7 +7,8 @@ use dem_core::model::ParticleInit;
 use dem_core::real::{vec_of, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-/// One particle's motion and constants (144 bytes in f64).
+/// One particle's motion and constants (136 bytes in f64: the material and
+/// shape indices share one word).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Particle<R: Real> {
     pub pos: Vector3<R>,
@@ -20,9 +21,9 @@ pub struct Particle<R: Real> {
     /// Moment of inertia (the mean principal moment of an anisotropic body,
     /// whose full moments are in its shape).
     pub inertia: R,
-    pub material: u32,
+    pub material: u16,
     /// Index into `Shapes::polyhedra`, or `shapes::SPHERE`.
-    pub poly: u32,
+    pub poly: u16,
     /// Stable id (the index in the model's particle list); sets the canonical
     /// order of a pair so that both sides compute it identically.
     pub id: u32,
@@ -44,7 +45,7 @@ impl<R: Real> Particle<R> {
             radius: R::of(p.radius),
             mass: R::of(p.mass),
             inertia: R::of(p.inertia.mean()),
-            material: p.material as u32,
+            material: p.material as u16,
             poly: shapes.poly_of_shape[p.shape as usize],
             id: p.id,
         }

@@ -17,7 +17,7 @@ use dem_core::shape::ParticleShape;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// A particle's `poly` index when it is a sphere.
-pub const SPHERE: u32 = u32::MAX;
+pub const SPHERE: u16 = u16::MAX;
 
 /// One polyhedral shape.
 pub struct Polyhedron<R: Real> {
@@ -33,7 +33,7 @@ pub struct Polyhedron<R: Real> {
 pub struct Shapes<R: Real> {
     pub polyhedra: Vec<Polyhedron<R>>,
     /// For each model shape, its index here or `SPHERE`.
-    pub poly_of_shape: Vec<u32>,
+    pub poly_of_shape: Vec<u16>,
 }
 
 impl<R: Real> Shapes<R> {
@@ -60,7 +60,14 @@ impl<R: Real> Shapes<R> {
                             })?)
                         }
                     };
-                    out.poly_of_shape.push(out.polyhedra.len() as u32);
+                    if out.polyhedra.len() >= SPHERE as usize {
+                        return Err(SceneError::new(
+                            "particles",
+                            format!("more than {} distinct polyhedral shapes", SPHERE),
+                            "use fewer distinct shapes",
+                        ));
+                    }
+                    out.poly_of_shape.push(out.polyhedra.len() as u16);
                     out.polyhedra.push(Polyhedron {
                         geometry: p.geometry.cast(),
                         anisotropic: (!isotropic).then(|| vec_of(i.into())),
@@ -76,9 +83,9 @@ impl<R: Real> Shapes<R> {
     #[inline]
     pub fn polyhedron_polyhedron(
         &self,
-        a: u32,
+        a: u16,
         pa: (&Vector3<R>, &UnitQuaternion<R>),
-        b: u32,
+        b: u16,
         pb: (&Vector3<R>, &UnitQuaternion<R>),
     ) -> Option<Manifold<R>> {
         let (sa, sb) = (&self.polyhedra[a as usize], &self.polyhedra[b as usize]);
@@ -99,7 +106,7 @@ impl<R: Real> Shapes<R> {
     #[inline]
     pub fn polyhedron_sphere(
         &self,
-        a: u32,
+        a: u16,
         pa: (&Vector3<R>, &UnitQuaternion<R>),
         centre: &Vector3<R>,
         radius: R,
@@ -121,7 +128,7 @@ impl<R: Real> Shapes<R> {
     #[inline]
     pub fn polyhedron_wall(
         &self,
-        a: u32,
+        a: u16,
         pa: (&Vector3<R>, &UnitQuaternion<R>),
         wall: &WallElement<R>,
     ) -> Option<Manifold<R>> {

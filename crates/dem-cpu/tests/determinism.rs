@@ -248,7 +248,7 @@ fn pair_once_evaluation_gives_the_same_bits_as_the_gather() {
     let run = |pairs_once: bool, threads: usize| {
         let options = CpuOptions {
             threads,
-            pairs_once,
+            pairs_once: Some(pairs_once),
             ..Default::default()
         };
         let mut b = CpuBackend::<f64>::new(&model, options).unwrap();
@@ -302,4 +302,73 @@ fn a_saved_state_with_a_repeated_particle_is_refused() {
     state.positions[3][0] = f64::NAN;
     let err = b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err();
     assert!(err.problem.contains("non-finite"), "{err}");
+}
+
+/// The pile of `pile`, with a third of the beads replaced by dodecahedra of the
+/// same bounding radius (spheres and polyhedra mixed, on the mesh floor).
+fn mixed_pile(tangential: TangentialModel) -> Setup {
+    let mut s = pile(tangential);
+    let ParticleSource::Random { count, region, .. } = s.particles[0].clone() else {
+        unreachable!("pile() pours a Random source")
+    };
+    s.particles = vec![
+        ParticleSource::Random {
+            count: count / 3,
+            shape: Shape::Platonic {
+                solid: dem_core::scene::PlatonicSolid::Dodecahedron,
+                size: dem_core::scene::PolyhedronSize::Circumradius(R),
+            },
+            material: "bead".into(),
+            region: Region {
+                min: region.min,
+                max: [region.max[0], region.max[1], region.max[2] / 2.0],
+            },
+            seed: 9,
+        },
+        ParticleSource::Random {
+            count: count - count / 3,
+            shape: Shape::Sphere { radius: R },
+            material: "bead".into(),
+            region: Region {
+                min: [region.min[0], region.min[1], region.max[2] / 2.0],
+                max: [region.max[0], region.max[1], region.max[2] * 1.5],
+            },
+            seed: 10,
+        },
+    ];
+    s
+}
+
+#[test]
+fn a_pile_of_spheres_and_dodecahedra_gives_the_same_bits_for_any_threads_and_either_sum() {
+    for tangential in [
+        TangentialModel::StickSlip,
+        TangentialModel::CundallStrack {
+            stiffness_ratio: 2.0 / 7.0,
+            damping_ratio: 1.0,
+        },
+    ] {
+        let model = mixed_pile(tangential).model();
+        let run = |pairs_once: bool, threads: usize| {
+            let options = CpuOptions {
+                threads,
+                pairs_once: Some(pairs_once),
+                ..Default::default()
+            };
+            let mut b = CpuBackend::<f64>::new(&model, options).unwrap();
+            b.step(20_000).unwrap(); // 0.2 s: both layers have landed
+            b.query(Fields::ALL)
+        };
+        let one = run(false, 1);
+        assert!(
+            one.summary.contacts > 100,
+            "in contact: {}",
+            one.summary.contacts
+        );
+        assert_eq!(one, run(false, 2), "{tangential:?}: threads");
+        if !tangential.has_history() {
+            assert_eq!(one, run(true, 1), "pair-once sum");
+            assert_eq!(one, run(true, 2), "pair-once sum, 2 threads");
+        }
+    }
 }

@@ -38,7 +38,8 @@ pub struct BenchArgs {
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Evaluate each contact once into a buffer instead of from both sides: the same
-    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only).
+    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
+    /// always on for scenes with polyhedra).
     #[arg(long)]
     pub pairs_once: bool,
 }
@@ -93,7 +94,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
-        pairs_once: args.pairs_once,
+        pairs_once: args.pairs_once.then_some(true),
     };
     let rss_start = peak_rss().unwrap_or(0);
     let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;

@@ -38,7 +38,8 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
     /// Evaluate each contact once into a buffer instead of from both sides: the same
-    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only).
+    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
+    /// always on for scenes with polyhedra).
     #[arg(long)]
     pub pairs_once: bool,
     /// Also write particle trajectories (trace.csv) at the scene's trace interval.
@@ -103,7 +104,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
-        pairs_once: args.pairs_once,
+        pairs_once: args.pairs_once.then_some(true),
     };
     // The backend takes the particles; keep what the report needs.
     let (count, mass) = (model.particles.len(), model.total_mass());
