@@ -522,7 +522,7 @@ fn add_particles(
     let r = resolved.bounding_radius();
     // Generated polyhedra get random orientations (a packing of aligned
     // polyhedra is not what a fill gives); spheres keep the identity.
-    let mut turns = crate::rng::SplitMix64::new(seed ^ 0x5EED_0F_0A1E_17A7);
+    let mut turns = crate::rng::SplitMix64::new(seed ^ 0x005E_ED0F_0A1E_17A7);
     let mut random_turn = move || {
         if resolved.polyhedron().is_some() {
             turns.unit_quaternion()

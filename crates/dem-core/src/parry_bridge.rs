@@ -15,9 +15,12 @@ pub(crate) fn from_parry(v: PVec) -> Vector3<f64> {
     Vector3::new(v.x, v.y, v.z)
 }
 
+/// A triangle mesh: vertices and triangles as index triples.
+pub type TriangleMesh = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
+
 /// The convex hull of `points`: its vertices and outward triangles (indices into
 /// the returned vertices). `None` if the points span no volume.
-pub fn convex_hull(points: &[Vector3<f64>]) -> Option<(Vec<Vector3<f64>>, Vec<[u32; 3]>)> {
+pub fn convex_hull(points: &[Vector3<f64>]) -> Option<TriangleMesh> {
     let pts: Vec<PVec> = points.iter().map(to_parry).collect();
     let (vertices, triangles) = parry3d_f64::transformation::try_convex_hull(&pts).ok()?;
     if triangles.len() < 4 {
