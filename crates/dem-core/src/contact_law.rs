@@ -258,13 +258,7 @@ fn patch_torque<R: Real>(
     law: &ContactLaw<R>,
 ) -> Vector3<R> {
     let n = geo.normal;
-    let (w_rel, i_eff) = match b {
-        Some(b) => (
-            a.omega - b.omega,
-            a.inertia * b.inertia / (a.inertia + b.inertia),
-        ),
-        None => (a.omega, a.inertia),
-    };
+    let (w_rel, i_eff) = relative_spin(a, b);
     let w_n = w_rel.dot(&n);
     let inv_pi = R::of(std::f64::consts::FRAC_1_PI);
     let rocking = (w_rel - n * w_n) * (-law.cn * geo.patch_area * inv_pi * R::of(0.25));
@@ -274,6 +268,19 @@ fn patch_torque<R: Real>(
     let lever = R::of(2.0 / 3.0) * (geo.patch_area * inv_pi).sqrt();
     let mag = (law.friction * fn_mag.abs() * lever).min(i_eff * w_n.abs() * law.inv_dt);
     rocking + n * (-mag * w_n.signum())
+}
+
+/// The spin of `a` relative to `b` (a wall does not turn) and the pair's
+/// effective moment of inertia, I_a I_b / (I_a + I_b) or I_a.
+#[inline(always)]
+fn relative_spin<R: Real>(a: &Body<R>, b: Option<&Body<R>>) -> (Vector3<R>, R) {
+    match b {
+        Some(b) => (
+            a.omega - b.omega,
+            a.inertia * b.inertia / (a.inertia + b.inertia),
+        ),
+        None => (a.omega, a.inertia),
+    }
 }
 
 /// Constant rolling resistance: M_r = -mu_r |F_N| R_eff along the relative
@@ -287,25 +294,19 @@ fn rolling_torque<R: Real>(
     law: &ContactLaw<R>,
 ) -> Vector3<R> {
     let n = geo.normal;
-    let w_rel = match b {
-        Some(b) => a.omega - b.omega,
-        None => a.omega,
-    };
+    let (w_rel, i_eff) = relative_spin(a, b);
     let w_roll = w_rel - n * w_rel.dot(&n);
     let w_mag = w_roll.norm();
     if w_mag == R::zero() {
         return Vector3::zeros();
     }
     let lever_a = (geo.point - a.pos).norm();
-    let (r_eff, i_eff) = match b {
+    let r_eff = match b {
         Some(b) => {
             let lever_b = (geo.point - b.pos).norm();
-            (
-                lever_a * lever_b / (lever_a + lever_b),
-                a.inertia * b.inertia / (a.inertia + b.inertia),
-            )
+            lever_a * lever_b / (lever_a + lever_b)
         }
-        None => (lever_a, a.inertia),
+        None => lever_a,
     };
     let mag = (law.rolling_friction * fn_mag.abs() * r_eff).min(i_eff * w_mag * law.inv_dt);
     w_roll * (-mag / w_mag)

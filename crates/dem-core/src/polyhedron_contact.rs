@@ -637,21 +637,16 @@ fn query_edges<R: Real>(
             let da = a.vertices[ea.b as usize] - p0;
             let q0 = b_to_a.point(&b.vertices[eb.a as usize]);
             let db = b_to_a.point(&b.vertices[eb.b as usize]) - q0;
-            let Some(mut axis) = edge_axis(&da, &db) else {
+            let Some((depth, normal)) = edge_pair_depth(&p0, &da, &q0, &db) else {
                 continue;
             };
-            // Outward from a (its centroid is the origin of this frame).
-            if axis.dot(&p0) < R::zero() {
-                axis = -axis;
-            }
-            let depth = -axis.dot(&(q0 - p0));
             if depth <= R::zero() {
                 return None;
             }
             if depth < best.depth {
                 best = EdgeAxis {
                     depth,
-                    normal: -axis,
+                    normal,
                     edge_a: ia,
                     edge_b: ib,
                 };
@@ -659,6 +654,24 @@ fn query_edges<R: Real>(
         }
     }
     Some(best)
+}
+
+/// Along the axis of the edge a: p0 + s da and the edge b: q0 + t db, turned
+/// outward from a (whose centroid is the frame's origin): the depth of b's edge
+/// behind a's (<= 0: the axis separates) and the normal from b to a. `None` for
+/// (near-)parallel edges.
+#[inline(always)]
+fn edge_pair_depth<R: Real>(
+    p0: &Vector3<R>,
+    da: &Vector3<R>,
+    q0: &Vector3<R>,
+    db: &Vector3<R>,
+) -> Option<(R, Vector3<R>)> {
+    let mut axis = edge_axis(da, db)?;
+    if axis.dot(p0) < R::zero() {
+        axis = -axis;
+    }
+    Some((-axis.dot(&(q0 - p0)), -axis))
 }
 
 /// The face of `body` whose normal (rotated by `map`) is most anti-parallel to `n`.
@@ -1120,20 +1133,16 @@ fn query_polygon_edges<R: Real>(
             }
             let q0 = polygon.points[k];
             let dp = polygon.points[if k + 1 == polygon.len { 0 } else { k + 1 }] - q0;
-            let Some(mut axis) = edge_axis(&da, &dp) else {
+            let Some((depth, normal)) = edge_pair_depth(&p0, &da, &q0, &dp) else {
                 continue;
             };
-            if axis.dot(&p0) < R::zero() {
-                axis = -axis;
-            }
-            let depth = -axis.dot(&(q0 - p0));
             if depth <= R::zero() {
                 return None;
             }
             if depth < best.depth {
                 best = EdgeAxis {
                     depth,
-                    normal: -axis,
+                    normal,
                     edge_a: ia,
                     edge_b: k,
                 };

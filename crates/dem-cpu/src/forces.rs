@@ -345,20 +345,8 @@ pub fn add_walls<R: Real>(
     }
     let touches = &mut scratch.touches;
     walls.contacts(&me.pos, me.radius, near, time, touches);
-    let body = me.body();
     for t in touches.iter() {
-        let law = laws.resolve(&laws.walls[me.material as usize], me.mass);
-        let spring = swap.as_mut().map(|w| w.slot(WALL_KEY | t.element as u64));
-        let f = contact_force(&t.geo, &body, None, me.mass, &law, spring);
-        sum.force += f.force_on_a;
-        sum.torque += f.torque_on_a;
-        sum.contacts += 1;
-        sum.deepest = sum.deepest.max(Deepest {
-            ratio: (t.geo.overlap / me.radius).to_f64(),
-            a: me.id,
-            b: None,
-            element: t.element,
-        });
+        add_wall_contact(sum, me, t.element, &t.geo, laws, swap.as_deref_mut());
     }
 }
 
@@ -401,20 +389,31 @@ fn add_polyhedron_walls<R: Real>(
             None => merged.push((e, m)),
         }
     }
-    let body = me.body();
     for (e, m) in merged.iter() {
-        let geo = m.geometry();
-        let law = laws.resolve(&laws.walls[me.material as usize], me.mass);
-        let spring = swap.as_mut().map(|w| w.slot(WALL_KEY | *e as u64));
-        let f = contact_force(&geo, &body, None, me.mass, &law, spring);
-        sum.force += f.force_on_a;
-        sum.torque += f.torque_on_a;
-        sum.contacts += 1;
-        sum.deepest = sum.deepest.max(Deepest {
-            ratio: (geo.overlap / me.radius).to_f64(),
-            a: me.id,
-            b: None,
-            element: *e,
-        });
+        add_wall_contact(sum, me, *e, &m.geometry(), laws, swap.as_deref_mut());
     }
+}
+
+/// Adds one wall contact of particle `me` with element `element` to `sum`.
+#[inline(always)]
+fn add_wall_contact<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    element: u32,
+    geo: &ContactGeometry<R>,
+    laws: &Laws<R>,
+    swap: Option<&mut SpringSwap<R>>,
+) {
+    let law = laws.resolve(&laws.walls[me.material as usize], me.mass);
+    let spring = swap.map(|w| w.slot(WALL_KEY | element as u64));
+    let f = contact_force(geo, &me.body(), None, me.mass, &law, spring);
+    sum.force += f.force_on_a;
+    sum.torque += f.torque_on_a;
+    sum.contacts += 1;
+    sum.deepest = sum.deepest.max(Deepest {
+        ratio: (geo.overlap / me.radius).to_f64(),
+        a: me.id,
+        b: None,
+        element,
+    });
 }
