@@ -395,3 +395,38 @@ fn an_asymmetric_body_tumbles_freely_keeping_energy_and_angular_momentum() {
     // Splitting error O((w dt)^2) = 1e-8, bounded.
     assert!(worst < 1e-5, "energy error {worst}");
 }
+
+#[test]
+fn the_f32_path_follows_the_f64_reference_for_a_tumbling_cube_landing() {
+    // The cube of the edge-landing test, in f32 and f64: the same rule in either
+    // type (what the GPU shader will compute). The overlap is formed with
+    // cancellation (positions ~6e-3 m carry f32 rounding ~4e-10 m against overlaps
+    // ~1e-6 m: 4e-4 relative in each step's force), which over the ~150 steps of
+    // the landing accumulates to a few 1e-3: bounded at 5e-3 of the spin and of the
+    // impact speed.
+    let dt = 1e-6;
+    let mut s = Setup::new(dt, material(0.5, 0.3));
+    s.walls.push(floor());
+    let q = UnitQuaternion::from_euler_angles(0.1, 35f64.to_radians(), 0.0);
+    s.particles
+        .push(cube([0.0, 0.0, 0.0062], [0.0, 0.0, -0.3], quat(q)));
+    let model = s.model();
+    let options = dem_cpu::CpuOptions {
+        threads: 1,
+        ..Default::default()
+    };
+    let mut f64_run = dem_cpu::CpuBackend::<f64>::new(&model, options).unwrap();
+    let mut f32_run = dem_cpu::CpuBackend::<f32>::new(&model, options).unwrap();
+    f64_run.step(3000).unwrap();
+    f32_run.step(3000).unwrap();
+    let (a, b) = (motion(&f64_run), motion(&f32_run));
+    assert!(
+        a.summary.contacts > 0 || vec(a.angular_velocities[0]).norm() > 1.0,
+        "it landed"
+    );
+    let dv = (vec(a.velocities[0]) - vec(b.velocities[0])).norm();
+    let dw = (vec(a.angular_velocities[0]) - vec(b.angular_velocities[0])).norm();
+    let w = vec(a.angular_velocities[0]).norm();
+    assert!(dv < 5e-3 * 0.3, "velocity differs by {dv}");
+    assert!(dw < 5e-3 * w, "spin differs by {dw} of {w}");
+}
