@@ -29,19 +29,6 @@ fn cast_pose(p: &Pose<f64>) -> Pose<f32> {
     }
 }
 
-fn random_unit(rng: &mut SplitMix64) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-        );
-        if v.norm_squared() > 1e-4 && v.norm_squared() <= 1.0 {
-            return v.normalize();
-        }
-    }
-}
-
 /// The distance along `u` at which two bodies just touch (by parry).
 fn touching(
     exact: &ExactShape,
@@ -75,7 +62,7 @@ fn random_pairs(
         .map(|_| {
             let pa = Pose::new(Vector3::zeros(), &rng.unit_quaternion());
             let qb = rng.unit_quaternion();
-            let u = random_unit(&mut rng);
+            let u = rng.unit_vector();
             let s = touching(exact, &pa, &qb, &u, reach) + gap(&mut rng);
             (pa, Pose::new(u * s, &qb))
         })
@@ -168,7 +155,7 @@ fn contacts(c: &mut Criterion) {
     let far: Vec<_> = (0..POSES)
         .map(|_| {
             let pa = Pose::new(Vector3::zeros(), &rng.unit_quaternion());
-            let u = random_unit(&mut rng);
+            let u = rng.unit_vector();
             (pa, Pose::new(u * 2.2, &rng.unit_quaternion()))
         })
         .collect();
@@ -227,7 +214,7 @@ fn contacts(c: &mut Criterion) {
     let spheres: Vec<_> = (0..POSES)
         .map(|_| {
             let pa = Pose::new(Vector3::zeros(), &rng.unit_quaternion());
-            let u = random_unit(&mut rng);
+            let u = rng.unit_vector();
             let target = log_uniform(&mut rng, 1e-6, 0.05);
             let (mut lo, mut hi) = (0.0, 2.0);
             for _ in 0..60 {

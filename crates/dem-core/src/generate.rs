@@ -67,7 +67,7 @@ pub fn lattice(
                 for k in 0..3 {
                     p[k] += rng.range(-jitter, jitter);
                 }
-                let v = random_direction(&mut rng) * random_speed;
+                let v = rng.unit_vector() * random_speed;
                 if clear_of_walls(&p, r, walls) {
                     placed.push((p, v));
                 }
@@ -78,20 +78,6 @@ pub fn lattice(
         Ok(placed)
     } else {
         Err(placed.len())
-    }
-}
-
-fn random_direction(rng: &mut SplitMix64) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-        );
-        let n2 = v.norm_squared();
-        if n2 > 1e-6 && n2 <= 1.0 {
-            return v / n2.sqrt();
-        }
     }
 }
 

@@ -29,6 +29,21 @@ impl SplitMix64 {
         lo + (hi - lo) * self.uniform()
     }
 
+    /// A direction uniform over the unit sphere (rejection from the cube).
+    pub fn unit_vector(&mut self) -> nalgebra::Vector3<f64> {
+        loop {
+            let v = nalgebra::Vector3::new(
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+            );
+            let n2 = v.norm_squared();
+            if n2 > 1e-6 && n2 <= 1.0 {
+                return v / n2.sqrt();
+            }
+        }
+    }
+
     /// A rotation uniform over SO(3) (Shoemake's method).
     pub fn unit_quaternion(&mut self) -> nalgebra::UnitQuaternion<f64> {
         let (u1, u2, u3) = (self.uniform(), self.uniform(), self.uniform());

@@ -103,20 +103,6 @@ fn is_face_normal(a: &Solid, b: Option<&Solid>, s: &Sample, n: &Vector3<f64>) ->
     }
 }
 
-fn random_unit(rng: &mut SplitMix64) -> Vector3<f64> {
-    loop {
-        let v = Vector3::new(
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-            rng.range(-1.0, 1.0),
-        );
-        let n2 = v.norm_squared();
-        if n2 > 1e-4 && n2 <= 1.0 {
-            return v / n2.sqrt();
-        }
-    }
-}
-
 fn random_pose(rng: &mut SplitMix64) -> Pose<f64> {
     let position = Vector3::new(
         rng.range(-5.0, 5.0),
@@ -162,7 +148,7 @@ fn random_sample(
     target: f64,
 ) -> Sample {
     let pa = random_pose(rng);
-    let u = random_unit(rng);
+    let u = rng.unit_vector();
     let exact_depth = |s: &Sample| exact_contact(a, b, s).map_or(0.0, |m| m.overlap);
     match kind {
         PairKind::Bodies(..) => {
@@ -204,7 +190,7 @@ fn random_sample(
         PairKind::Triangle(_) => {
             // A triangle of size ~1-2 circumradii, below a along -u, shifted
             // sideways so that its edges and corners are met too.
-            let e1 = u.cross(&random_unit(rng)).normalize();
+            let e1 = u.cross(&rng.unit_vector()).normalize();
             let e2 = u.cross(&e1);
             let spin = rng.range(0.0, std::f64::consts::TAU);
             let shift = e1 * rng.range(-1.0, 1.0) + e2 * rng.range(-1.0, 1.0);
