@@ -3,7 +3,8 @@
 //! depend on dem-core and never on each other.
 
 use crate::error::{RunError, SceneError};
-use crate::model::Model;
+use crate::model::{Model, ParticleInit};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// Which per-particle arrays a query reads back (a GPU backend copies only these).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -123,4 +124,89 @@ pub trait Backend {
     fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
     }
+}
+
+/// The particles of a saved state of `model`, checked, as the model's
+/// particles with the state's motion, in the state's order; and the step the
+/// state was saved at. Every backend restarts from this.
+pub fn restore(model: &Model, s: &State) -> Result<(Vec<ParticleInit>, u64), SceneError> {
+    let n = s.ids.len();
+    if [
+        s.positions.len(),
+        s.velocities.len(),
+        s.angular_velocities.len(),
+        s.orientations.len(),
+    ]
+    .iter()
+    .any(|&l| l != n)
+    {
+        return Err(SceneError::new(
+            "saved state",
+            "lacks positions, velocities, angular velocities or orientations",
+            "save it with query(Fields::MOTION)",
+        ));
+    }
+    let mut restored = Vec::with_capacity(n);
+    let mut seen = vec![false; model.particles.len()];
+    for k in 0..n {
+        let id = s.ids[k] as usize;
+        let q = s.orientations[k];
+        let finite = s.positions[k]
+            .iter()
+            .chain(&s.velocities[k])
+            .chain(&s.angular_velocities[k])
+            .chain(&q)
+            .all(|c| c.is_finite());
+        let q_norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+        if !finite || q_norm < 1e-6 {
+            return Err(SceneError::new(
+                format!("saved state, entry {k} (particle {id})"),
+                "has a non-finite value or a zero orientation",
+                "restart from a state saved before the run went wrong",
+            ));
+        }
+        if seen.get(id).copied().unwrap_or(false) {
+            return Err(SceneError::new(
+                format!("saved state, entry {k}"),
+                format!("particle id {id} appears twice"),
+                "save the state with query(Fields::MOTION) of one run",
+            ));
+        }
+        if let Some(flag) = seen.get_mut(id) {
+            *flag = true;
+        }
+        let Some(base) = model.particles.get(id) else {
+            return Err(SceneError::new(
+                format!("saved state, entry {k}"),
+                format!("particle id {id} is not in the scene"),
+                "restart with the scene the state was saved from",
+            ));
+        };
+        let mut p = base.clone();
+        p.position = Vector3::from(s.positions[k]);
+        p.velocity = Vector3::from(s.velocities[k]);
+        p.angular_velocity = Vector3::from(s.angular_velocities[k]);
+        p.orientation = UnitQuaternion::new_normalize(Quaternion::new(q[0], q[1], q[2], q[3]));
+        restored.push(p);
+    }
+    let steps = (s.summary.time / model.time_step).round() as u64;
+    Ok((restored, steps))
+}
+
+/// The energy scale of a scene, against which energy growth is judged:
+/// kinetic energy plus the weight of the particles over their height span and
+/// a few radii (so that a single resting particle still has a scale). Each
+/// item is (mass, potential energy, kinetic energy, radius).
+pub fn energy_scale(gravity: f64, particles: impl Iterator<Item = (f64, f64, f64, f64)>) -> f64 {
+    let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) =
+        (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
+    for (m, potential, ke, r) in particles {
+        let h = potential / m;
+        lo = lo.min(h);
+        hi = hi.max(h);
+        mass += m;
+        kinetic += ke;
+        rmax = rmax.max(r);
+    }
+    kinetic + mass * ((hi - lo).max(0.0) + gravity * 4.0 * rmax) + 1e-300
 }

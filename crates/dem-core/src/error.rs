@@ -66,3 +66,43 @@ impl fmt::Display for RunError {
 }
 
 impl std::error::Error for RunError {}
+
+/// The run errors every backend raises, worded once.
+impl RunError {
+    /// A particle's position or velocity is no longer finite.
+    pub fn non_finite(time: f64, step: u64, id: u32, time_step: f64) -> Self {
+        RunError {
+            time,
+            step,
+            problem: format!("particle {id} has a non-finite position or velocity"),
+            fix: format!("the integration blew up: lower time_step (now {time_step:e} s)"),
+        }
+    }
+
+    /// An overlap beyond `limits.max_overlap`; `with` names the two bodies.
+    pub fn overlap(
+        time: f64,
+        step: u64,
+        with: &str,
+        ratio: f64,
+        limit: f64,
+        time_step: f64,
+    ) -> Self {
+        RunError {
+            time,
+            step,
+            problem: format!("the overlap of {with} reached {:.1} % of the radius (limit {:.1} %)", 100.0 * ratio, 100.0 * limit),
+            fix: format!("the contact is too soft for the loads or the step too coarse: raise the stiffness, or lower time_step (now {time_step:e} s); or raise limits.max_overlap if this is intended"),
+        }
+    }
+
+    /// Mechanical energy rose by `rise` J above its start, `scale` the scene's energy scale.
+    pub fn energy_growth(time: f64, step: u64, rise: f64, scale: f64, time_step: f64) -> Self {
+        RunError {
+            time,
+            step,
+            problem: format!("mechanical energy rose by {rise:.3e} J above its start ({:.1} % of the scene's energy scale {scale:.3e} J): the integration is unstable", 100.0 * rise / scale),
+            fix: format!("lower time_step (now {time_step:e} s) to a tenth of the contact time or less"),
+        }
+    }
+}

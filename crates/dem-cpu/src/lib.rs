@@ -32,13 +32,13 @@ mod particles;
 mod shapes;
 mod walls;
 
-use dem_core::backend::{Backend, Discharge, Fields, Start, State, Summary};
+use dem_core::backend::{energy_scale, restore, Backend, Discharge, Fields, Start, State, Summary};
 use dem_core::error::{RunError, SceneError};
 use dem_core::integrator::{drift, free_rotation, half_kick, half_kick_spin};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use forces::{gather, Deepest, Laws, Scratch, Springs};
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 use neighbors::NeighborList;
 use pairs::PairBuffer;
 use particles::Particle;
@@ -271,20 +271,18 @@ impl<R: Real> CpuBackend<R> {
         self.lists.builds = 0;
         self.rebuild_lists();
         self.compute_forces();
-        // Energy scale: kinetic energy plus the weight of the particles over their height
-        // span and a few radii (so that a single resting particle still has a scale).
         let g = self.model.gravity.norm();
-        let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) =
-            (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
-        for p in &self.particles {
-            let h = self.potential_energy(p) / p.mass.to_f64();
-            lo = lo.min(h);
-            hi = hi.max(h);
-            mass += p.mass.to_f64();
-            kinetic += p.kinetic_energy(&self.shapes);
-            rmax = rmax.max(p.radius.to_f64());
-        }
-        self.energy_scale = kinetic + mass * ((hi - lo).max(0.0) + g * 4.0 * rmax) + 1e-300;
+        self.energy_scale = energy_scale(
+            g,
+            self.particles.iter().map(|p| {
+                (
+                    p.mass.to_f64(),
+                    self.potential_energy(p),
+                    p.kinetic_energy(&self.shapes),
+                    p.radius.to_f64(),
+                )
+            }),
+        );
         self.energy_ceiling = self.mechanical_energy();
     }
 
@@ -407,13 +405,7 @@ impl<R: Real> CpuBackend<R> {
     }
 
     fn non_finite(&self, id: u32) -> RunError {
-        self.run_error(
-            format!("particle {id} has a non-finite position or velocity"),
-            format!(
-                "the integration blew up: lower time_step (now {:e} s)",
-                self.model.time_step
-            ),
-        )
+        RunError::non_finite(self.time(), self.steps, id, self.model.time_step)
     }
 
     /// Drift, and report the first particle whose state is no longer finite.
@@ -485,15 +477,6 @@ impl<R: Real> CpuBackend<R> {
         true
     }
 
-    fn run_error(&self, problem: String, fix: String) -> RunError {
-        RunError {
-            time: self.time(),
-            step: self.steps,
-            problem,
-            fix,
-        }
-    }
-
     fn check_overlap(&self) -> Result<(), RunError> {
         let d = self.deepest;
         if d.ratio <= self.model.limits.max_overlap {
@@ -506,9 +489,13 @@ impl<R: Real> CpuBackend<R> {
                 d.a, self.model.walls[self.walls.wall_of[d.element as usize] as usize].name
             ),
         };
-        Err(self.run_error(
-            format!("the overlap of {with} reached {:.1} % of the radius (limit {:.1} %)", 100.0 * d.ratio, 100.0 * self.model.limits.max_overlap),
-            format!("the contact is too soft for the loads or the step too coarse: raise the stiffness, or lower time_step (now {:e} s); or raise limits.max_overlap if this is intended", self.model.time_step),
+        Err(RunError::overlap(
+            self.time(),
+            self.steps,
+            &with,
+            d.ratio,
+            self.model.limits.max_overlap,
+            self.model.time_step,
         ))
     }
 
@@ -518,9 +505,12 @@ impl<R: Real> CpuBackend<R> {
         if rise.is_finite() && rise <= self.model.limits.max_energy_growth * self.energy_scale {
             return Ok(());
         }
-        Err(self.run_error(
-            format!("mechanical energy rose by {rise:.3e} J above its start ({:.1} % of the scene's energy scale {:.3e} J): the integration is unstable", 100.0 * rise / self.energy_scale, self.energy_scale),
-            format!("lower time_step (now {:e} s) to a tenth of the contact time or less", self.model.time_step),
+        Err(RunError::energy_growth(
+            self.time(),
+            self.steps,
+            rise,
+            self.energy_scale,
+            self.model.time_step,
         ))
     }
 
@@ -658,81 +648,27 @@ impl<R: Real> Backend for CpuBackend<R> {
         if model.without_particles() != self.model {
             *self = Self::new(model, self.options)?;
         }
-        let mut particles: Vec<Particle<R>> = model
-            .particles
-            .iter()
-            .map(|p| Particle::from_init(p, &self.shapes))
-            .collect();
-        let mut steps = 0;
-        if let Some(s) = saved {
-            let n = s.ids.len();
-            if [
-                s.positions.len(),
-                s.velocities.len(),
-                s.angular_velocities.len(),
-                s.orientations.len(),
-            ]
-            .iter()
-            .any(|&l| l != n)
-            {
-                return Err(SceneError::new(
-                    "saved state",
-                    "lacks positions, velocities, angular velocities or orientations",
-                    "save it with query(Fields::MOTION)",
-                ));
-            }
-            let mut restored = Vec::with_capacity(n);
-            let mut seen = vec![false; particles.len()];
-            for k in 0..n {
-                let id = s.ids[k] as usize;
-                let q = s.orientations[k];
-                let finite = s.positions[k]
+        let (particles, steps) = match saved {
+            None => (
+                model
+                    .particles
                     .iter()
-                    .chain(&s.velocities[k])
-                    .chain(&s.angular_velocities[k])
-                    .chain(&q)
-                    .all(|c| c.is_finite());
-                let q_norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-                if !finite || q_norm < 1e-6 {
-                    return Err(SceneError::new(
-                        format!("saved state, entry {k} (particle {id})"),
-                        "has a non-finite value or a zero orientation",
-                        "restart from a state saved before the run went wrong",
-                    ));
-                }
-                if seen.get(id).copied().unwrap_or(false) {
-                    return Err(SceneError::new(
-                        format!("saved state, entry {k}"),
-                        format!("particle id {id} appears twice"),
-                        "save the state with query(Fields::MOTION) of one run",
-                    ));
-                }
-                if let Some(flag) = seen.get_mut(id) {
-                    *flag = true;
-                }
-                let Some(base) = particles.get(id) else {
-                    return Err(SceneError::new(
-                        format!("saved state, entry {k}"),
-                        format!("particle id {id} is not in the scene"),
-                        "restart with the scene the state was saved from",
-                    ));
-                };
-                let mut p = *base;
-                p.pos = vec_of(s.positions[k]);
-                p.vel = vec_of(s.velocities[k]);
-                p.omega = vec_of(s.angular_velocities[k]);
-                let q = s.orientations[k];
-                p.orient = UnitQuaternion::new_normalize(Quaternion::new(
-                    R::of(q[0]),
-                    R::of(q[1]),
-                    R::of(q[2]),
-                    R::of(q[3]),
-                ));
-                restored.push(p);
+                    .map(|p| Particle::from_init(p, &self.shapes))
+                    .collect(),
+                0,
+            ),
+            Some(s) => {
+                let (inits, steps) = restore(model, s)?;
+                let shapes = &self.shapes;
+                (
+                    inits
+                        .iter()
+                        .map(|p| Particle::from_init(p, shapes))
+                        .collect(),
+                    steps,
+                )
             }
-            particles = restored;
-            steps = (s.summary.time / model.time_step).round() as u64;
-        }
+        };
         self.set_particles(particles, steps);
         Ok(())
     }

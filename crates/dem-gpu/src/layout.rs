@@ -1,0 +1,167 @@
+//! The buffers' element types, shared with the shaders: `#[repr(C)]` `Pod`
+//! structs laid out as the WGSL structs of shaders/step.wgsl declare them
+//! (WGSL aligns `vec3<f32>` to 16 bytes, so a vec3 is followed by a scalar
+//! that fills its fourth lane). Each size is tested so that a change on one
+//! side cannot silently break the other.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Marks "none": no partner, no cell, an empty spring slot, a sphere's shape.
+pub const NONE: u32 = u32::MAX;
+/// Spring keys of wall contacts: this bit with the wall element's index.
+pub const WALL_KEY: u32 = 1 << 31;
+
+/// Scene-wide constants of the step (a uniform buffer).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Params {
+    pub gravity: [f32; 3],
+    pub dt: f32,
+    pub n: u32,
+    pub cells: u32,
+    pub inv_cell: f32,
+    pub inv_dt: f32,
+    pub n_walls: u32,
+    pub n_sinks: u32,
+    pub n_materials: u32,
+    pub max_overlap: f32,
+    pub tangential: u32,
+    pub kt_ratio: f32,
+    pub ct_ratio: f32,
+    pub spring_slots: u32,
+}
+
+/// One particle's motion, f32.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Particle {
+    /// x, y, z, bounding radius.
+    pub pos_radius: [f32; 4],
+    /// vx, vy, vz, mass.
+    pub vel_mass: [f32; 4],
+    /// wx, wy, wz, moment of inertia (the mean principal moment).
+    pub omega_inertia: [f32; 4],
+    /// Orientation (x, y, z, w).
+    pub orient: [f32; 4],
+}
+
+/// A particle's constants and whether it is still in the simulation.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Info {
+    pub id: u32,
+    pub material: u32,
+    /// Index into the polyhedron table, or [`NONE`] for a sphere.
+    pub shape: u32,
+    pub alive: u32,
+}
+
+/// What the gather found for one particle.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Force {
+    /// Total force, gravity included, N.
+    pub force: [f32; 3],
+    pub contacts: u32,
+    /// Total torque about the centre, N m.
+    pub torque: [f32; 3],
+    /// Deepest overlap of the contacts counted here / the smaller radius.
+    pub ratio: f32,
+    /// The other body of that contact: a particle id, or [`WALL_KEY`] | element.
+    pub partner: u32,
+    pub _pad: [u32; 3],
+}
+
+/// One wall element: a plane, or a convex polygon whose vertices are in the
+/// wall-vertex buffer.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Wall {
+    pub normal: [f32; 3],
+    /// 0 plane, 1 polygon.
+    pub kind: u32,
+    pub point: [f32; 3],
+    pub first: u32,
+    pub count: u32,
+    /// First step at which the element's wall is gone, or [`NONE`].
+    pub removed_step: u32,
+    pub _pad: [u32; 2],
+}
+
+/// A sink: particles behind the plane leave.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Sink {
+    pub point: [f32; 4],
+    pub normal: [f32; 4],
+}
+
+/// Coefficients of one material pair (dem-cpu's `PairLaw`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct PairLaw {
+    pub kn_fixed: f32,
+    pub kn_per_mass: f32,
+    pub two_zeta: f32,
+    pub friction: f32,
+    pub rolling_friction: f32,
+    pub _pad: [f32; 3],
+}
+
+/// Failure bits of [`Status::failed`].
+pub const FAILED_NON_FINITE: u32 = 1;
+pub const FAILED_OVERLAP: u32 = 2;
+pub const FAILED_SPRINGS: u32 = 4;
+
+/// The device's clock, failure flags and discharge counter.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Status {
+    pub step: u32,
+    pub failed: u32,
+    pub stopped: u32,
+    pub nan_id: u32,
+    pub overlap_bits: u32,
+    pub spring_id: u32,
+    pub discharged: u32,
+    pub _pad: u32,
+}
+
+/// One particle taken out by a sink.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Discharge {
+    pub step: u32,
+    pub id: u32,
+    pub mass: f32,
+    /// Its kinetic plus potential energy as it left, J.
+    pub energy: f32,
+}
+
+/// A tangential spring (Cundall-Strack) of one contact of one particle.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Spring {
+    pub xi: [f32; 3],
+    pub key: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::size_of;
+
+    #[test]
+    fn layouts_match_the_shaders() {
+        assert_eq!(size_of::<Params>(), 64);
+        assert_eq!(size_of::<Particle>(), 64);
+        assert_eq!(size_of::<Info>(), 16);
+        assert_eq!(size_of::<Force>(), 48);
+        assert_eq!(size_of::<Wall>(), 48);
+        assert_eq!(size_of::<Sink>(), 32);
+        assert_eq!(size_of::<PairLaw>(), 32);
+        assert_eq!(size_of::<Status>(), 32);
+        assert_eq!(size_of::<Discharge>(), 16);
+        assert_eq!(size_of::<Spring>(), 16);
+    }
+}

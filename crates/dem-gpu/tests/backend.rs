@@ -1,0 +1,277 @@
+//! The GPU backend against the CPU reference in f32 (`CpuBackend<f32>`, which
+//! computes what the shaders compute): the same scene stepped on both, and the
+//! same state loaded into both. Differences come only from the order of
+//! floating-point operations (the gather's partner order, quaternion formulas,
+//! fused multiply-adds on real GPUs), so the tolerances are multiples of f32
+//! rounding, grown by the steps taken; each test says how.
+
+use dem_core::{Backend, Fields, Model, Start, State};
+use dem_cpu::{CpuBackend, CpuOptions};
+use dem_gpu::device::Gpu;
+use dem_gpu::GpuBackend;
+
+const EPS: f64 = f32::EPSILON as f64;
+
+fn both(scene: &str) -> Option<(Model, GpuBackend, CpuBackend<f32>)> {
+    let gpu = Gpu::for_tests()?;
+    let model = Model::parse(scene, "test scene").expect("test scene parses");
+    let g = GpuBackend::new(&model, gpu).expect("GPU backend starts");
+    let c = CpuBackend::<f32>::new(&model, CpuOptions::default()).expect("CPU backend starts");
+    Some((model, g, c))
+}
+
+fn by_id(s: &State) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..s.ids.len()).collect();
+    order.sort_by_key(|&k| s.ids[k]);
+    order
+}
+
+/// Largest |a - b| over matching particles of one array of two states.
+fn max_diff(a: &State, b: &State, pick: fn(&State) -> &Vec<[f64; 3]>) -> f64 {
+    let (oa, ob) = (by_id(a), by_id(b));
+    assert_eq!(oa.len(), ob.len(), "particle counts differ");
+    oa.iter()
+        .zip(&ob)
+        .map(|(&i, &j)| {
+            assert_eq!(a.ids[i], b.ids[j]);
+            let (u, v) = (pick(a)[i], pick(b)[j]);
+            (0..3).map(|c| (u[c] - v[c]).abs()).fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
+const BEADS: &str = r#"
+    materials: [Material(name: "bead", density: 1600, restitution: 0.45, friction: 0.3,
+        wall_friction: 0.3, stiffness: Normal(3.2e5), rolling_friction: 0.01)],"#;
+
+#[test]
+fn a_head_on_impact_matches_the_cpu_and_the_restitution() {
+    // Two beads at 0.5 m/s each, e = 0.45, no gravity: 2000 steps of 2e-7 s
+    // cover the 84 us contact. Velocities before and after are O(1 m/s) and the
+    // contact spans ~420 steps, so the two backends agree to ~1e-5 m/s
+    // (rounding of the overlap, ~eps |x| / delta ~ 1e-4 relative at the
+    // smallest overlaps, integrated over the contact).
+    let scene = format!(
+        r#"Scene(name: "impact", gravity: (0, 0, 0), time_step: 2e-7, end_time: 1, {BEADS}
+        particles: [
+            Particle(shape: Sphere(radius: 0.004), material: "bead", position: (-0.0041, 0, 0), velocity: (0.5, 0, 0)),
+            Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0041, 0, 0), velocity: (-0.5, 0, 0)),
+        ])"#
+    );
+    let Some((_, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    g.step(2000).unwrap();
+    c.step(2000).unwrap();
+    let f = Fields::ALL;
+    let (sg, sc) = (g.query(f), c.query(f));
+    let dv = max_diff(&sg, &sc, |s| &s.velocities);
+    let dx = max_diff(&sg, &sc, |s| &s.positions);
+    assert!(dv < 1e-5, "velocities differ by {dv:e} m/s");
+    assert!(dx < 1e-9, "positions differ by {dx:e} m");
+    let v = sg.velocities[by_id(&sg)[0]][0];
+    assert!(
+        (v + 0.45 * 0.5).abs() < 0.01 * 0.5,
+        "rebound {v} m/s, e = 0.45 expects -0.225"
+    );
+    assert_eq!(sg.summary.contacts, 0, "the beads have parted");
+}
+
+#[test]
+fn a_spinning_bead_on_walls_and_a_gate_matches_the_cpu() {
+    // A bead thrown with spin onto a square polygon floor, sliding into a
+    // plane side wall; rolling resistance on. 20,000 steps of 1e-5 s = 0.2 s.
+    // Chaos is absent (one particle), so differences stay at rounding grown
+    // linearly: ~1e4 steps x eps x |v| ~ 1e-3 x 1 m/s: asserted below 2e-4 m/s
+    // for velocities and 2e-5 m for positions (measured: far less).
+    let scene = format!(
+        r#"Scene(name: "bead", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        contact: (tangential: StickSlip, rolling_resistance: true),
+        particles: [
+            Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0, 0, 0.006),
+                velocity: (0.3, 0.1, 0), angular_velocity: (0, 0, 40)),
+        ],
+        walls: [
+            (name: "floor", shape: Polygon(vertices: [(-0.1, -0.1, 0), (0.1, -0.1, 0), (0.1, 0.1, 0), (-0.1, 0.1, 0)])),
+            (name: "side", shape: Plane(point: (0.03, 0, 0), normal: (-1, 0, 0))),
+            (name: "gate", shape: Plane(point: (0, 0.1, 0), normal: (0, -1, 0)), removed_at: Some(0.05)),
+        ])"#
+    );
+    let Some((_, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    for _ in 0..10 {
+        g.step(2000).unwrap();
+        c.step(2000).unwrap();
+        let (sg, sc) = (g.query(Fields::ALL), c.query(Fields::ALL));
+        let dv = max_diff(&sg, &sc, |s| &s.velocities);
+        let dx = max_diff(&sg, &sc, |s| &s.positions);
+        let dw = max_diff(&sg, &sc, |s| &s.angular_velocities);
+        assert!(
+            dv < 2e-4 && dx < 2e-5 && dw < 0.1,
+            "at t = {}: dv {dv:e}, dx {dx:e}, dw {dw:e}",
+            sg.summary.time
+        );
+        assert_eq!(
+            sg.summary.contacts, sc.summary.contacts,
+            "at t = {}",
+            sg.summary.time
+        );
+    }
+}
+
+/// A box of `n` beads poured at random, with a gate and a sink below.
+fn pile(n: usize, tangential: &str) -> String {
+    format!(
+        r#"Scene(name: "pile", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        contact: (tangential: {tangential}, rolling_resistance: true),
+        particles: [Random(count: {n}, shape: Sphere(radius: 0.004), material: "bead",
+            region: (min: (-0.05, -0.05, 0.005), max: (0.05, 0.05, 0.15)), seed: 3)],
+        walls: [
+            (name: "left", shape: Plane(point: (-0.055, 0, 0), normal: (1, 0, 0))),
+            (name: "right", shape: Plane(point: (0.055, 0, 0), normal: (-1, 0, 0))),
+            (name: "front", shape: Polygon(vertices: [(-0.06, -0.055, -0.1), (0.06, -0.055, -0.1), (0.06, -0.055, 0.2), (-0.06, -0.055, 0.2)])),
+            (name: "back", shape: Polygon(vertices: [(-0.06, 0.055, 0.2), (0.06, 0.055, 0.2), (0.06, 0.055, -0.1), (-0.06, 0.055, -0.1)])),
+            (name: "floor", shape: Polygon(vertices: [(-0.06, -0.06, 0), (0, -0.06, 0), (0, 0.06, 0), (-0.06, 0.06, 0)])),
+            (name: "gate", shape: Polygon(vertices: [(0, -0.06, 0), (0.06, -0.06, 0), (0.06, 0.06, 0), (0, 0.06, 0)]), removed_at: Some(0.1)),
+        ],
+        sinks: [(point: (0, 0, -0.05), normal: (0, 0, 1))])"#
+    )
+}
+
+/// Per-particle force error on identical states, relative to the particle's weight.
+fn force_errors(
+    model: &Model,
+    state: &State,
+    g: &mut GpuBackend,
+    c: &mut CpuBackend<f32>,
+) -> (f64, f64) {
+    g.reset(Start::Saved(model, state)).unwrap();
+    c.reset(Start::Saved(model, state)).unwrap();
+    let f = Fields::ALL;
+    let (sg, sc) = (g.query(f), c.query(f));
+    assert_eq!(
+        sg.summary.contacts, sc.summary.contacts,
+        "contact counts differ"
+    );
+    let weight = model.particles[0].mass * 9.81;
+    let df = max_diff(&sg, &sc, |s| &s.forces) / weight;
+    let dt = max_diff(&sg, &sc, |s| &s.torques) / (weight * 0.004);
+    (df, dt)
+}
+
+#[test]
+fn a_poured_pile_gives_the_cpus_forces_and_discharges() {
+    // 1500 beads (the grid's prefix sum spans several blocks). Forces on the
+    // same state: a bead in a pile carries contact forces up to ~30 m g with
+    // overlaps down to ~1e-6 m, whose f32 rounding (eps x 0.1 m / 1e-6 m ~ 1e-2
+    // relative for the smallest, less for the load-bearing ones) sets the
+    // bound: 0.05 m g on forces, 0.05 m g r on torques.
+    let Some((model, mut g, mut c)) = both(&pile(1500, "StickSlip")) else {
+        return;
+    };
+    // Through the fill (0.1 s) and the opening of the gate to the first discharges.
+    c.step(15_000).unwrap();
+    let mid = c.query(Fields::MOTION);
+    let (df, dt) = force_errors(&model, &mid, &mut g, &mut c);
+    assert!(
+        df < 0.05 && dt < 0.05,
+        "forces differ by {df:e} m g, torques by {dt:e} m g r"
+    );
+    // From that state both run on and discharge through the gate (chaotic, so
+    // compared in bulk: the count after 0.1 s more within 15 % of each other).
+    g.step(10_000).unwrap();
+    c.step(10_000).unwrap();
+    let (ng, nc) = (g.discharges().len(), c.discharges().len());
+    assert!(nc > 50, "the CPU discharged {nc}");
+    let rel = (ng as f64 - nc as f64).abs() / nc as f64;
+    assert!(rel < 0.15, "discharged: gpu {ng}, cpu {nc}");
+    let s = g.query(Fields::NONE).summary;
+    assert_eq!(s.particles + s.discharged_count, 1500);
+    let times: Vec<f64> = g.discharges().iter().map(|d| d.time).collect();
+    assert!(
+        times.windows(2).all(|w| w[0] <= w[1]) && times[0] >= 0.1,
+        "log in time order after the gate"
+    );
+}
+
+#[test]
+fn springs_with_history_match_the_cpu() {
+    // Cundall-Strack: each particle keeps its contacts' springs on the device.
+    // Same bound as the stick-slip pile (the spring adds v_t dt per step, rounded alike).
+    let Some((model, mut g, mut c)) = both(&pile(
+        300,
+        "CundallStrack(stiffness_ratio: 0.2857, damping_ratio: 0.5)",
+    )) else {
+        return;
+    };
+    c.step(8_000).unwrap();
+    let state = c.query(Fields::MOTION);
+    let (df, dt) = force_errors(&model, &state, &mut g, &mut c);
+    assert!(
+        df < 0.05 && dt < 0.05,
+        "forces differ by {df:e} m g, torques by {dt:e} m g r"
+    );
+    // Springs build up over steps from the same state: 200 steps later both
+    // still agree to the same bound (the pile is near rest, so not chaotic yet).
+    g.step(200).unwrap();
+    c.step(200).unwrap();
+    let (sg, sc) = (g.query(Fields::ALL), c.query(Fields::ALL));
+    let dv = max_diff(&sg, &sc, |s| &s.velocities);
+    assert!(dv < 1e-3, "velocities parted by {dv:e} m/s in 200 steps");
+}
+
+#[test]
+fn runaway_overlap_stops_the_run_with_the_cpus_message() {
+    // Stiffness so low that a falling bead sinks past 10 % of its radius.
+    let scene = r#"Scene(name: "soft", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1,
+        materials: [Material(name: "bead", density: 1600, restitution: 0.5, friction: 0.3,
+            wall_friction: 0.3, stiffness: Normal(20))],
+        limits: (max_overlap: 0.1),
+        particles: [Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0, 0, 0.0041), velocity: (0, 0, -0.5))],
+        walls: [(name: "floor", shape: Plane(point: (0, 0, 0), normal: (0, 0, 1)))])"#;
+    let Some((_, mut g, mut c)) = both(scene) else {
+        return;
+    };
+    let eg = g.step(20_000).unwrap_err();
+    let ec = c.step(20_000).unwrap_err();
+    assert_eq!(eg.step, ec.step, "stopped at different steps: {eg} / {ec}");
+    assert!(
+        eg.problem.contains("particle 0 and wall") && eg.problem.contains("floor"),
+        "{eg}"
+    );
+    assert_eq!(eg.fix, ec.fix);
+    // The state is kept as it was at the failing step.
+    let s = g.query(Fields::MOTION);
+    assert_eq!(s.summary.steps, eg.step);
+    assert!(s.positions[0][2].is_finite());
+}
+
+#[test]
+fn an_empty_scene_and_a_saved_state_round_trip() {
+    let scene = format!(
+        r#"Scene(name: "drop", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        particles: [Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0, 0, 0.1))])"#
+    );
+    let Some((model, mut g, _)) = both(&scene) else {
+        return;
+    };
+    g.step(1000).unwrap();
+    let saved = g.query(Fields::MOTION);
+    g.step(1000).unwrap();
+    let later = g.query(Fields::MOTION);
+    g.reset(Start::Saved(&model, &saved)).unwrap();
+    assert_eq!(g.query(Fields::NONE).summary.steps, 1000);
+    g.step(1000).unwrap();
+    let again = g.query(Fields::MOTION);
+    assert_eq!(
+        again.positions, later.positions,
+        "a restart repeats the run to the bit"
+    );
+    // Free fall: z = 0.1 - g t^2 / 2 at t = 0.02 s, to f32 rounding of 0.1 m over 2000 steps.
+    let z = later.positions[0][2];
+    assert!(
+        (z - (0.1 - 0.5 * 9.81 * 0.02f64.powi(2))).abs() < 2000.0 * EPS * 0.1,
+        "z = {z}"
+    );
+}
