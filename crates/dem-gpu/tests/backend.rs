@@ -160,6 +160,34 @@ fn force_errors(
     (df, dt)
 }
 
+/// The force error one contact may have, relative to the weight `weight`: the
+/// two backends transform vertices with different formulas (nalgebra's
+/// rotation matrix, WGSL's quaternion), so a depth differs by about 2 eps |x|
+/// from the world coordinates (|x| up to `extent`) plus the rule's own few eps L
+/// (tests/polyhedron_kernels.rs measured up to 9 eps L; 8 taken), and the
+/// force by K_n times that. This is f32's resolution of a contact, not a
+/// tolerance chosen to pass: at |x| = 0.1 m it is 2.4e-8 m, more than a
+/// resting dodecahedron's overlap m g / K_n = 1.6e-8 m.
+fn contact_bound(extent: f64, size: f64, weight: f64) -> f64 {
+    3.2e5 * (2.0 * EPS * extent + 8.0 * EPS * size) / weight
+}
+
+/// The median over particles of the force error, relative to the weight.
+fn median_force_error(model: &Model, g: &GpuBackend, c: &CpuBackend<f32>) -> f64 {
+    let (sg, sc) = (g.query(Fields::ALL), c.query(Fields::ALL));
+    let (og, oc) = (by_id(&sg), by_id(&sc));
+    let mut e: Vec<f64> = og
+        .iter()
+        .zip(&oc)
+        .map(|(&i, &j)| {
+            let (u, v) = (sg.forces[i], sc.forces[j]);
+            (0..3).map(|k| (u[k] - v[k]).abs()).fold(0.0, f64::max)
+        })
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e[e.len() / 2] / (model.particles[0].mass * 9.81)
+}
+
 #[test]
 fn a_poured_pile_gives_the_cpus_forces_and_discharges() {
     // 1500 beads (the grid's prefix sum spans several blocks). Forces on the
@@ -274,4 +302,116 @@ fn an_empty_scene_and_a_saved_state_round_trip() {
         (z - (0.1 - 0.5 * 9.81 * 0.02f64.powi(2))).abs() < 2000.0 * EPS * 0.1,
         "z = {z}"
     );
+}
+
+const DODECAHEDRON: &str = "Platonic(solid: Dodecahedron, size: Circumradius(0.00495))";
+
+#[test]
+fn a_tumbling_cube_and_a_dodecahedron_land_as_on_the_cpu() {
+    // One body each, thrown spinning onto a floor polygon and a plane wall:
+    // face, edge and vertex contacts, the patch torque and the anisotropic-free
+    // rotation path. Not chaotic (no collisions between them), but an impact
+    // on a vertex amplifies rounding: an overlap differing by eps |x| ~ 1e-9 m
+    // changes the force by K_n 1e-9 = 3e-4 N over a ~1e-4 s impact, ~3e-5 m/s
+    // per impact on a 1 g body, and the impacts repeat as the body rocks from
+    // vertex to vertex. Bounds 5e-4 m/s, 1e-5 m, 0.2 rad/s (of ~50); measured
+    // after the first landing: 1.0e-4 m/s, 6e-8 m, 0.035 rad/s.
+    let scene = format!(
+        r#"Scene(name: "land", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        particles: [
+            Particle(shape: Platonic(solid: Cube, size: Circumradius(0.005)), material: "bead",
+                position: (-0.02, 0, 0.008), velocity: (0.2, 0, -0.3), angular_velocity: (30, 50, 10),
+                orientation: (0.9, 0.3, 0.2, 0.1)),
+            Particle(shape: {DODECAHEDRON}, material: "bead",
+                position: (0.02, 0, 0.007), velocity: (-0.1, 0.1, -0.2), angular_velocity: (-20, 10, 40),
+                orientation: (0.8, -0.2, 0.5, 0.26)),
+        ],
+        walls: [
+            (name: "floor", shape: Polygon(vertices: [(-0.1, -0.1, 0), (0.1, -0.1, 0), (0.1, 0.1, 0), (-0.1, 0.1, 0)])),
+            (name: "side", shape: Plane(point: (0.05, 0, 0), normal: (-1, 0, 0))),
+        ])"#
+    );
+    let Some((model, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    // The first landing, stepped on both.
+    g.step(1000).unwrap();
+    c.step(1000).unwrap();
+    let (sg, sc) = (g.query(Fields::ALL), c.query(Fields::ALL));
+    let dv = max_diff(&sg, &sc, |s| &s.velocities);
+    let dx = max_diff(&sg, &sc, |s| &s.positions);
+    let dw = max_diff(&sg, &sc, |s| &s.angular_velocities);
+    assert!(
+        dv < 5e-4 && dx < 1e-5 && dw < 0.2,
+        "dv {dv:e}, dx {dx:e}, dw {dw:e}"
+    );
+    // Then the rocking from vertex to edge to face, where rounding differences
+    // compound from impact to impact: the forces on the CPU's states instead.
+    // Snapshots taken while a body touches (the bodies bounce: most of the time
+    // they fly), for 0.1 s.
+    let mut touching = 0;
+    for _ in 0..180 {
+        c.step(50).unwrap();
+        if c.query(Fields::NONE).summary.contacts == 0 {
+            continue;
+        }
+        let state = c.query(Fields::MOTION);
+        let (df, dt) = force_errors(&model, &state, &mut g, &mut c);
+        // Two contacts at most (floor and side), on the cube (the first particle);
+        // torque levers are within the circumradius, taken as the 4 mm of the unit.
+        let bound = 2.0 * contact_bound(0.06, 0.005, model.particles[0].mass * 9.81);
+        assert!(
+            df < bound && dt < 1.25 * bound,
+            "at t = {}: forces differ by {df:e} m g, torques by {dt:e} m g r (bound {bound:e})",
+            state.summary.time
+        );
+        touching += 1;
+        if touching == 6 {
+            break;
+        }
+    }
+    assert!(touching == 6, "only {touching} snapshots in contact");
+}
+
+#[test]
+fn a_pile_of_dodecahedra_and_spheres_gives_the_cpus_forces() {
+    // 60 dodecahedra and 60 spheres poured into a box: polyhedron-polyhedron,
+    // polyhedron-sphere and sphere-sphere pairs and both wall paths. Forces on
+    // the same state, bounded by `contact_bound` per contact: the worst
+    // particle has up to ~6 contacts; the median particle's error stays within
+    // one contact's bound.
+    let scene = format!(
+        r#"Scene(name: "mixed", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        particles: [
+            Random(count: 60, shape: {DODECAHEDRON}, material: "bead",
+                region: (min: (-0.02, -0.02, 0.006), max: (0.02, 0.02, 0.1)), seed: 5),
+            Random(count: 60, shape: Sphere(radius: 0.004), material: "bead",
+                region: (min: (-0.02, -0.02, 0.11), max: (0.02, 0.02, 0.16)), seed: 6),
+        ],
+        walls: [
+            (name: "floor", shape: Polygon(vertices: [(-0.03, -0.03, 0), (0.03, -0.03, 0), (0.03, 0.03, 0), (-0.03, 0.03, 0)])),
+            (name: "left", shape: Plane(point: (-0.025, 0, 0), normal: (1, 0, 0))),
+            (name: "right", shape: Plane(point: (0.025, 0, 0), normal: (-1, 0, 0))),
+            (name: "front", shape: Plane(point: (0, -0.025, 0), normal: (0, 1, 0))),
+            (name: "back", shape: Plane(point: (0, 0.025, 0), normal: (0, -1, 0))),
+        ])"#
+    );
+    let Some((model, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    c.step(20_000).unwrap();
+    let state = c.query(Fields::MOTION);
+    let contacts = c.query(Fields::NONE).summary.contacts;
+    assert!(contacts > 60, "the pile has formed: {contacts} contacts");
+    let (df, dt) = force_errors(&model, &state, &mut g, &mut c);
+    let median = median_force_error(&model, &g, &c);
+    let bound = contact_bound(0.16, 0.0099, model.particles[0].mass * 9.81);
+    eprintln!("pile: max {df:e}, median {median:e} m g; one contact's bound {bound:e} m g");
+    assert!(
+        df < 6.0 * bound && dt < 6.0 * bound,
+        "forces differ by {df:e} m g, torques by {dt:e} m g r"
+    );
+    assert!(median < bound, "median force error {median:e} m g");
+    // And the GPU steps it on without failing, its energy bounded.
+    g.step(400).unwrap();
 }

@@ -17,9 +17,9 @@ pub fn open(
 ) -> Result<Box<dyn Backend>, Failure> {
     let gpu = match choice {
         BackendChoice::Cpu => None,
-        BackendChoice::Gpu => Some(Gpu::new().map_err(|e| {
-            Failure::BadInput(format!("--backend gpu: {e}"))
-        })?),
+        BackendChoice::Gpu => {
+            Some(Gpu::new().map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?)
+        }
         BackendChoice::Auto => match Gpu::new() {
             Ok(gpu) => {
                 eprintln!("--backend auto: using the GPU {}", gpu.describe());

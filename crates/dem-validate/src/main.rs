@@ -2,8 +2,10 @@
 //! validation suite. Exit codes: 0 done, 1 the run stopped (runaway numerics),
 //! 2 bad input (scene file or options).
 
+mod backends;
 mod bench;
 mod chart;
+mod compare;
 mod discharge;
 mod run;
 
@@ -26,8 +28,10 @@ struct Cli {
 pub enum BackendChoice {
     /// The CPU reference backend.
     Cpu,
-    /// The GPU backend (not built yet).
+    /// The GPU backend (wgpu: any Vulkan, Metal, DX12 or GL adapter, f32).
     Gpu,
+    /// The GPU when there is one, else the CPU (it says which it took).
+    Auto,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -48,6 +52,11 @@ enum Command {
     /// Times a settled bed of N spheres (the lab hopper's bead material) and prints
     /// particle-steps per second, for side-by-side runs with peer codes.
     Bench(bench::BenchArgs),
+    /// Cross-checks a candidate backend (the GPU, or the CPU in f32) against the CPU
+    /// reference in f64: forces on identical states, trajectories of small scenes, and
+    /// discharge figures against the spread of several packings (docs/COMPARE.md).
+    /// Exit code 1 when a check is out of tolerance.
+    Compare(compare::CompareArgs),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +64,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
+        Command::Compare(args) => compare::compare(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,10 +4,10 @@
 //! goes, so a run that stops early keeps everything up to that point.
 
 use crate::discharge::{figures, FlowFigures};
-use crate::{chart, default_out, io_failure, BackendChoice, Failure, Precision};
+use crate::{backends, chart, default_out, io_failure, BackendChoice, Failure, Precision};
 use clap::Args;
 use dem_core::{Backend, Fields, Model};
-use dem_cpu::{CpuBackend, CpuOptions, DEFAULT_SKIN};
+use dem_cpu::{CpuOptions, DEFAULT_SKIN};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::fs::File;
@@ -34,9 +34,9 @@ pub struct RunArgs {
     /// Which backend runs the scene.
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     pub backend: BackendChoice,
-    /// Floating-point type of the CPU backend.
-    #[arg(long, value_enum, default_value_t = Precision::F64)]
-    pub precision: Precision,
+    /// Floating-point type [default: f64 on the CPU, f32 on the GPU, which has no f64].
+    #[arg(long, value_enum)]
+    pub precision: Option<Precision>,
     /// Evaluate each contact once into a buffer instead of from both sides: the same
     /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
     /// always on for scenes with polyhedra).
@@ -109,15 +109,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     // The backend takes the particles; keep what the report needs.
     let (count, mass) = (model.particles.len(), model.total_mass());
     let scene = model.without_particles();
-    let mut backend: Box<dyn Backend> = match (args.backend, args.precision) {
-        (BackendChoice::Gpu, _) => {
-            return Err(Failure::BadInput(
-                "--backend gpu: the GPU backend is not built yet (it is planned, issue 4)\n  fix: use --backend cpu".into(),
-            ))
-        }
-        (BackendChoice::Cpu, Precision::F64) => Box::new(CpuBackend::<f64>::from_model(model, options)?),
-        (BackendChoice::Cpu, Precision::F32) => Box::new(CpuBackend::<f32>::from_model(model, options)?),
-    };
+    let mut backend = backends::open(args.backend, args.precision, model, options)?;
     let model = scene;
     let out = args.out.clone().unwrap_or_else(|| default_out(&model.name));
     std::fs::create_dir_all(&out).map_err(|e| io_failure(&out, e))?;

@@ -3,6 +3,9 @@
 // helpers. Quaternions are vec4 (x, y, z, w), WGSL's order; the Rust side
 // stores (w, x, y, z) and converts at upload.
 
+// A wall polygon's vertices, in a function-local array (at most 16).
+alias Polygon = array<vec3<f32>, 16>;
+
 struct ContactGeometry {
     // Unit normal from b to a.
     normal: vec3<f32>,

@@ -53,13 +53,25 @@ fn shaped_contact(a: Particle, sa: u32, b: Particle, sb: u32) -> ContactGeometry
     if (dot(d, d) >= reach * reach) {
         return no_contact();
     }
+    // One call site per polyhedron function: each is large, and a shader
+    // compiler inlines every call (minutes on a software device).
     var m: Manifold;
-    if (sa == SPHERE) {
-        // The rule gives the normal from the sphere (a) to the polyhedron (b): flip it.
-        m = polyhedron_sphere(sb, b.pos_radius.xyz, b.orient, a.pos_radius.xyz, a.pos_radius.w);
-        m.normal = -m.normal;
-    } else if (sb == SPHERE) {
-        m = polyhedron_sphere(sa, a.pos_radius.xyz, a.orient, b.pos_radius.xyz, b.pos_radius.w);
+    if (sa == SPHERE || sb == SPHERE) {
+        // The rule gives the normal from the sphere to the polyhedron: from b to a
+        // when b is the sphere, else flipped.
+        let sphere_is_a = sa == SPHERE;
+        var poly = a;
+        var ball = b;
+        var shape = sa;
+        if (sphere_is_a) {
+            poly = b;
+            ball = a;
+            shape = sb;
+        }
+        m = polyhedron_sphere(shape, poly.pos_radius.xyz, poly.orient, ball.pos_radius.xyz, ball.pos_radius.w);
+        if (sphere_is_a) {
+            m.normal = -m.normal;
+        }
     } else {
         m = polyhedron_polyhedron(sa, a.pos_radius.xyz, a.orient, sb, b.pos_radius.xyz, b.orient);
     }

@@ -266,7 +266,7 @@ fn poly_sum_add_patch(s: PolyPointSum, polygon: ptr<function, array<vec3<f32>, 3
 // ---- Loops (Rust Loop::of_face, centroid) ----
 
 // Face f of `sh`, mapped by `m`, into `out`; returns its length.
-fn poly_face_loop(sh: PolyShape, f: u32, m: PolyMap, out: ptr<function, array<vec3<f32>, 16>>) -> u32 {
+fn poly_face_loop(sh: PolyShape, f: u32, m: PolyMap, out: ptr<function, Polygon>) -> u32 {
     let range = poly_face_range(sh, f);
     var len = 0u;
     for (var i = 0u; i < range.y; i++) {
@@ -278,7 +278,7 @@ fn poly_face_loop(sh: PolyShape, f: u32, m: PolyMap, out: ptr<function, array<ve
     return len;
 }
 
-fn poly_centroid(l: ptr<function, array<vec3<f32>, 16>>, len: u32) -> vec3<f32> {
+fn poly_centroid(l: ptr<function, Polygon>, len: u32) -> vec3<f32> {
     var c = vec3<f32>(0.0);
     for (var i = 0u; i < len; i++) {
         c += (*l)[i];
@@ -502,7 +502,7 @@ struct PolyClipped {
 // Rust clip_and_sum: clips `incident` against the side planes of
 // `reference` (normal n, plane n.x = offset) and sums the clipped points
 // below the plane, each moved halfway to the reference surface.
-fn poly_clip_and_sum(reference: ptr<function, array<vec3<f32>, 16>>, ref_len: u32, n: vec3<f32>, offset: f32, incident: ptr<function, array<vec3<f32>, 16>>, inc_len: u32) -> PolyClipped {
+fn poly_clip_and_sum(reference: ptr<function, Polygon>, ref_len: u32, n: vec3<f32>, offset: f32, incident: ptr<function, Polygon>, inc_len: u32) -> PolyClipped {
     let inside = poly_centroid(reference, ref_len);
     var buf0: array<vec3<f32>, 32>;
     var buf1: array<vec3<f32>, 32>;
@@ -662,11 +662,11 @@ fn poly_pair_contact(a: PolyShape, b: PolyShape, b_to_a: PolyMap, a_to_b: PolyMa
     let plane = poly_plane(ref_body, ref_face);
     let n = ref_map.rot * plane.xyz;
     let offset = plane.w + dot(n, ref_map.shift);
-    var reference: array<vec3<f32>, 16>;
+    var reference: Polygon;
     let ref_len = poly_face_loop(ref_body, ref_face, ref_map, &reference);
     let normal = select(-n, n, ref_is_b);
     let incident_face = poly_most_antiparallel_face(inc_body, inc_map, n);
-    var incident: array<vec3<f32>, 16>;
+    var incident: Polygon;
     let inc_len = poly_face_loop(inc_body, incident_face, inc_map, &incident);
     let clipped = poly_clip_and_sum(&reference, ref_len, n, offset, &incident, inc_len);
     var sum = clipped.sum;
@@ -842,7 +842,7 @@ fn polyhedron_plane(s: u32, pos: vec3<f32>, q: vec4<f32>, point: vec3<f32>, norm
     // The patch: the face most facing the plane, below it.
     let identity = poly_map_identity();
     let incident = poly_most_antiparallel_face(a, identity, n);
-    var face: array<vec3<f32>, 16>;
+    var face: Polygon;
     let len = poly_face_loop(a, incident, identity, &face);
     var polygon: array<vec3<f32>, 32>;
     for (var i = 0u; i < len; i++) {
@@ -857,9 +857,9 @@ fn polyhedron_plane(s: u32, pos: vec3<f32>, q: vec4<f32>, point: vec3<f32>, norm
 
 // Rust query_polygon_edges: the SAT over the edge pairs of a and a polygon
 // (in a's frame, plane normal m), on each polygon edge's two quarter arcs.
-fn poly_query_polygon_edges(a: PolyShape, polygon: ptr<function, array<vec3<f32>, 16>>, len: u32, m: vec3<f32>) -> PolyEdgeAxis {
+fn poly_query_polygon_edges(a: PolyShape, polygon: ptr<function, Polygon>, len: u32, m: vec3<f32>) -> PolyEdgeAxis {
     let inside = poly_centroid(polygon, len);
-    var sides: array<vec3<f32>, 16>;
+    var sides: Polygon;
     for (var k = 0u; k < len; k++) {
         let q0 = (*polygon)[k];
         let q1 = (*polygon)[select(k + 1u, 0u, k + 1u == len)];
@@ -898,7 +898,7 @@ fn poly_query_polygon_edges(a: PolyShape, polygon: ptr<function, array<vec3<f32>
 }
 
 // Rust deepest_corner: the fallback of a degenerate clip against a wall.
-fn poly_deepest_corner(corners: ptr<function, array<vec3<f32>, 16>>, len: u32, n: vec3<f32>, depth: f32) -> PolyPointSum {
+fn poly_deepest_corner(corners: ptr<function, Polygon>, len: u32, n: vec3<f32>, depth: f32) -> PolyPointSum {
     var lowest_h = POLY_HUGE;
     var lowest_p = (*corners)[0];
     for (var i = 0u; i < len; i++) {
@@ -917,7 +917,7 @@ fn poly_deepest_corner(corners: ptr<function, array<vec3<f32>, 16>>, len: u32, n
 // (right-hand rule of the vertex order), touched from either side: the
 // polygon as a zero-thickness body. The normal points from the wall to the
 // polyhedron.
-fn polyhedron_polygon(s: u32, pos: vec3<f32>, q: vec4<f32>, vertices: ptr<function, array<vec3<f32>, 16>>, count: u32, normal: vec3<f32>) -> Manifold {
+fn polyhedron_polygon(s: u32, pos: vec3<f32>, q: vec4<f32>, vertices: ptr<function, Polygon>, count: u32, normal: vec3<f32>) -> Manifold {
     let a = poly_shapes[s];
     let ra = quat_matrix(q);
     let m = normal * ra;
@@ -925,7 +925,7 @@ fn polyhedron_polygon(s: u32, pos: vec3<f32>, q: vec4<f32>, vertices: ptr<functi
     if (abs(height) >= a.radii.x) {
         return poly_no_manifold();
     }
-    var polygon: array<vec3<f32>, 16>;
+    var polygon: Polygon;
     var len = 0u;
     for (var i = 0u; i < count; i++) {
         if (len < POLY_MAX_FACE_VERTICES) {
@@ -998,9 +998,9 @@ fn polyhedron_polygon(s: u32, pos: vec3<f32>, q: vec4<f32>, vertices: ptr<functi
         return poly_sum_into_world(sum, edge.normal, ra, pos);
     }
     // The reference and incident loops, then one clipping (one call site).
-    var reference: array<vec3<f32>, 16>;
+    var reference: Polygon;
     var ref_len: u32;
-    var incident: array<vec3<f32>, 16>;
+    var incident: Polygon;
     var inc_len: u32;
     var n: vec3<f32>;
     var offset: f32;

@@ -1,8 +1,6 @@
 // Sphere contacts: with a sphere (dem-core/src/contact_law.rs, sphere_sphere)
 // and with wall elements, planes and convex polygons (dem-core/src/geometry.rs).
 
-const MAX_POLYGON_VERTICES: u32 = 16u;
-alias Polygon = array<vec3<f32>, 16>;
 
 // Closest-point regions of a polygon, as geometry.rs's Region.
 const REGION_FACE: u32 = 0u;

@@ -1,0 +1,255 @@
+//! `dem-validate compare` from the command line: the CPU in f32 against the
+//! reference (no GPU needed), a self-test that shows the force check can fail,
+//! bad input, and the GPU candidate where there is a GPU
+//! (`dem_gpu::device::Gpu::for_tests`: skipped without one unless
+//! DEM_REQUIRE_GPU is set). Kept small: the whole file runs in well under a
+//! minute in release on 2 cores.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dem-validate"))
+}
+
+fn scene(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/scenes")
+        .join(format!("{name}.ron"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "dem-validate-compare-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs `compare` on a scene of data/scenes; returns the output and compare.json.
+fn compare(name: &str, tag: &str, args: &[&str]) -> (Output, String) {
+    let out = scratch(tag);
+    let o = bin()
+        .arg("compare")
+        .arg(scene(name))
+        .arg("--out")
+        .arg(&out)
+        .args(["--threads", "1"])
+        .args(args)
+        .output()
+        .unwrap();
+    let json = std::fs::read_to_string(out.join("compare.json")).unwrap_or_default();
+    (o, json)
+}
+
+fn show(o: &Output) -> String {
+    format!(
+        "exit {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn json(text: &str) -> serde_json::Value {
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("compare.json: {e}\n{text}"))
+}
+
+#[test]
+fn cpu_f32_follows_the_reference_on_the_small_scenes() {
+    for name in ["single-bounce", "binary-impact"] {
+        let (o, text) = compare(name, name, &["--candidate", "cpu-f32"]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", show(&o));
+        let v = json(&text);
+        assert_eq!(v["passed"], true, "{name}");
+        assert_eq!(v["trajectories"]["status"], "passed", "{name}");
+        assert!(v["trajectories"]["parted_at_s"].is_null(), "{name}");
+        assert!(
+            v["trajectories"]["samples"].as_u64().unwrap() > 10,
+            "{name}"
+        );
+        assert_eq!(v["forces"]["passed"], true, "{name}");
+        assert_eq!(v["bulk"]["status"], "skipped", "{name}");
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains("check 1") && out.contains("check 2"), "{out}");
+    }
+}
+
+#[test]
+fn cpu_f32_discharges_a_reduced_hopper_like_the_reference() {
+    // 300 beads, the gate opens at 0.6 s: 0.2 s of discharge at 2 packings.
+    let (o, text) = compare(
+        "hopper-60-spheres",
+        "hopper",
+        &[
+            "--candidate",
+            "cpu-f32",
+            "--particles",
+            "300",
+            "--until",
+            "0.8",
+            "--quick",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let v = json(&text);
+    assert_eq!(v["particles"], 300);
+    assert_eq!(v["trajectories"]["status"], "skipped");
+    assert_eq!(v["bulk"]["status"], "passed");
+    assert_eq!(v["bulk"]["reference"].as_array().unwrap().len(), 2);
+    let snaps = v["forces"]["snapshots"].as_array().unwrap();
+    assert!(snaps.len() >= 2, "{snaps:?}");
+    assert!(snaps
+        .iter()
+        .any(|s| s["contacts_reference"].as_u64().unwrap() > 300));
+    let figures = v["bulk"]["figures"].as_array().unwrap();
+    assert!(figures
+        .iter()
+        .any(|f| f["name"] == "steady_rate_kg_s" && f["status"] == "passed"));
+}
+
+#[test]
+fn a_perturbed_candidate_fails_the_force_check() {
+    // Self-test of the checker: a candidate whose springs are 1.5 times too stiff. At
+    // 240 us the beads are deep in their contact (overlap ~ 1e-5 m, far above f32's
+    // resolution), so the force error is half the contact force.
+    let (o, text) = compare(
+        "binary-impact",
+        "perturbed",
+        &[
+            "--candidate",
+            "cpu-f32",
+            "--until",
+            "0.00048",
+            "--perturb-stiffness",
+            "1.5",
+        ],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", show(&o));
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("check 1 (forces"), "{err}");
+    assert!(err.contains("out of tolerance"), "{err}");
+    let v = json(&text);
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["forces"]["passed"], false);
+    // The same run unperturbed passes: the failure is the perturbation's.
+    let (o, _) = compare(
+        "binary-impact",
+        "unperturbed",
+        &["--candidate", "cpu-f32", "--until", "0.00048"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+}
+
+#[test]
+fn bad_input_is_exit_code_2_with_the_place() {
+    let o = bin()
+        .args([
+            "compare",
+            "/nonexistent/scene.ron",
+            "--candidate",
+            "cpu-f32",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("/nonexistent/scene.ron") && err.contains("cannot be read"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    for (args, needle) in [
+        (&["--seeds", "1"][..], "--seeds"),
+        (&["--particles", "5"][..], "--particles"),
+        (&["--until", "0"][..], "--until"),
+    ] {
+        let (o, _) = compare(
+            "single-bounce",
+            "bad-options",
+            &[&["--candidate", "cpu-f32"][..], args].concat(),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && err.contains("fix:"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+// ---- GPU candidate. These need the GPU backend (crates/dem-gpu) to be complete; until
+// ---- it is they fail where a GPU is found (or DEM_REQUIRE_GPU is set). On lavapipe
+// ---- (CI's software Vulkan) they are kept to tiny runs.
+
+fn gpu_present() -> bool {
+    // The device is dropped at once: the binary opens its own.
+    dem_gpu::device::Gpu::for_tests().is_some()
+}
+
+#[test]
+fn gpu_follows_the_reference_on_the_small_scenes() {
+    if !gpu_present() {
+        return;
+    }
+    for (name, until) in [("single-bounce", "0.15"), ("binary-impact", "0.0004")] {
+        let (o, text) = compare(
+            name,
+            &format!("gpu-{name}"),
+            &["--candidate", "gpu", "--until", until],
+        );
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", show(&o));
+        let v = json(&text);
+        assert_eq!(v["trajectories"]["status"], "passed", "{name}");
+        assert_eq!(v["forces"]["passed"], true, "{name}");
+    }
+}
+
+#[test]
+fn gpu_forces_and_discharge_of_a_reduced_sphere_hopper() {
+    if !gpu_present() {
+        return;
+    }
+    let (o, text) = compare(
+        "hopper-60-spheres",
+        "gpu-hopper-spheres",
+        &[
+            "--candidate",
+            "gpu",
+            "--particles",
+            "200",
+            "--until",
+            "0.7",
+            "--quick",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    assert_eq!(json(&text)["passed"], true);
+}
+
+#[test]
+fn gpu_forces_and_discharge_of_a_reduced_dodecahedron_hopper() {
+    if !gpu_present() {
+        return;
+    }
+    // The dodecahedra's gate opens at 0.8 s. The f64 reference of polyhedra is slow (200
+    // dodecahedra for 0.9 s: 220 s for 3 runs on a busy 2-core machine), hence 100.
+    let (o, text) = compare(
+        "hopper-60-dodecahedra",
+        "gpu-hopper-dodecahedra",
+        &[
+            "--candidate",
+            "gpu",
+            "--particles",
+            "100",
+            "--until",
+            "0.85",
+            "--quick",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    assert_eq!(json(&text)["passed"], true);
+}
