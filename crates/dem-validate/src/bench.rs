@@ -37,6 +37,9 @@ pub struct BenchArgs {
     pub settle: f64,
     #[arg(long, value_enum, default_value_t = Precision::F64)]
     pub precision: Precision,
+    /// Which backend is timed (the GPU computes in f32 and settles the bed itself).
+    #[arg(long, value_enum, default_value_t = crate::BackendChoice::Cpu)]
+    pub backend: crate::BackendChoice,
     /// Evaluate each contact once into a buffer instead of from both sides: the same
     /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
     /// always on for scenes with polyhedra).
@@ -84,10 +87,56 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
             "--n and --steps must be at least 1".into(),
         ));
     }
+    if args.backend != crate::BackendChoice::Cpu {
+        return bench_gpu(&args);
+    }
     match args.precision {
         Precision::F64 => bench_in::<f64>(&args),
         Precision::F32 => bench_in::<f32>(&args),
     }
+}
+
+/// The same bed on the GPU backend: settled and timed on the device.
+fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
+    let gpu = dem_gpu::device::Gpu::new().map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?;
+    let adapter = gpu.describe();
+    let stop = |e: dem_core::RunError| Failure::Stopped(e.to_string());
+    let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
+    let t0 = Instant::now();
+    let settle_steps = (args.settle / DT).round() as u64;
+    let mut sim = if settle_steps > 0 {
+        eprintln!("settling {} {:?} on the GPU for {} s ({settle_steps} steps, e = 0.1)...", args.n, args.shape, args.settle);
+        let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
+        let mut settling = dem_gpu::GpuBackend::new(&settle_model, gpu.clone())?;
+        settling.step(settle_steps).map_err(stop)?;
+        let settled = settling.query(Fields::MOTION);
+        drop(settling);
+        let mut sim = dem_gpu::GpuBackend::new(&timed_model, gpu)?;
+        sim.reset(Start::Saved(&timed_model, &settled))?;
+        sim
+    } else {
+        dem_gpu::GpuBackend::new(&timed_model, gpu)?
+    };
+    let settle_wall = t0.elapsed().as_secs_f64();
+    // Warm-up: the first submissions compile pipelines and touch all memory.
+    sim.step(100).map_err(stop)?;
+    let t1 = Instant::now();
+    sim.step(args.steps).map_err(stop)?;
+    let wall = t1.elapsed().as_secs_f64();
+    let after = sim.query(Fields::NONE).summary;
+    let rate = args.n as f64 * args.steps as f64 / wall;
+    println!("n                      {}", args.n);
+    println!("shape                  {:?} (separating-axis contact, f32)", args.shape);
+    println!("backend                gpu: {adapter}");
+    println!("settle                 {} s simulated, {settle_wall:.1} s wall", args.settle);
+    println!("steps                  {}", args.steps);
+    println!("wall_s                 {wall:.3}");
+    println!("particle_steps_per_s   {rate:.4e}");
+    println!(
+        "contacts_per_particle  {:.3} counted once",
+        after.contacts as f64 / args.n as f64
+    );
+    Ok(())
 }
 
 fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {

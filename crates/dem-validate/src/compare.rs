@@ -82,6 +82,10 @@ pub struct CompareArgs {
     /// The reduced form for CI: 2 packings, 2 force snapshots.
     #[arg(long)]
     pub quick: bool,
+    /// Only check 1 (forces on identical states): no candidate run from the
+    /// start, for candidates too slow to run the whole scene (a software GPU).
+    #[arg(long)]
+    pub forces_only: bool,
     /// Worker threads of the CPU backends [default: one per core].
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -315,6 +319,7 @@ struct Plan {
     densest_until: Option<u64>,
 }
 
+#[derive(Default)]
 struct RunLog {
     samples: Vec<State>,
     snapshots: Vec<(String, State)>,
@@ -1239,9 +1244,19 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
         snapshots: Vec::new(),
         densest_until: None,
     };
-    candidate.reset(Start::Scene(&cand_model))?;
-    let cand_log = drive(candidate.as_mut(), &cand_model, &run_plan);
-    let traj = if small {
+    let cand_log = if args.forces_only {
+        RunLog::default()
+    } else {
+        candidate.reset(Start::Scene(&cand_model))?;
+        drive(candidate.as_mut(), &cand_model, &run_plan)
+    };
+    let traj = if args.forces_only {
+        TrajectoryCheck {
+            status: "skipped".into(),
+            note: "--forces-only".into(),
+            ..Default::default()
+        }
+    } else if small {
         trajectories(&model, &ref_log, &cand_log, every)
     } else {
         TrajectoryCheck {
@@ -1255,7 +1270,13 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
     };
 
     // Check 3.
-    let bulk = if has_sink && !small {
+    let bulk = if args.forces_only {
+        BulkCheck {
+            status: "skipped".into(),
+            note: "--forces-only".into(),
+            ..Default::default()
+        }
+    } else if has_sink && !small {
         let mut refs = vec![run_figures(0, &ref_log, &model)];
         let mut cands = vec![run_figures(0, &cand_log, &cand_model)];
         for s in 1..seeds as u64 {

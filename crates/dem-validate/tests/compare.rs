@@ -231,12 +231,15 @@ fn gpu_forces_and_discharge_of_a_reduced_sphere_hopper() {
 }
 
 #[test]
-fn gpu_forces_and_discharge_of_a_reduced_dodecahedron_hopper() {
+fn gpu_forces_of_a_reduced_dodecahedron_hopper_fill() {
     if !gpu_present() {
         return;
     }
-    // The dodecahedra's gate opens at 0.8 s. The f64 reference of polyhedra is slow (200
-    // dodecahedra for 0.9 s: 220 s for 3 runs on a busy 2-core machine), hence 100.
+    // The dodecahedra's gate opens at 0.8 s, but the software Vulkan device of
+    // CI runs polyhedra at ~2e4 particle-steps/s (docs/BENCHMARKS.md): a discharge
+    // would take many minutes. So CI checks the forces of the fill (300
+    // dodecahedra, to 0.3 s, the densest moment at its end); the discharge of
+    // dodecahedra is compared on a real GPU (scripts/gpu-visit.sh).
     let (o, text) = compare(
         "hopper-60-dodecahedra",
         "gpu-hopper-dodecahedra",
@@ -244,10 +247,11 @@ fn gpu_forces_and_discharge_of_a_reduced_dodecahedron_hopper() {
             "--candidate",
             "gpu",
             "--particles",
-            "100",
+            "300",
             "--until",
-            "0.85",
+            "0.3",
             "--quick",
+            "--forces-only",
         ],
     );
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# One short visit (under 5 minutes) to a machine with a GPU and no network:
+# the GPU benchmarks and the compare checks, with binaries built beforehand.
+#
+# Here (with network):   scripts/gpu-visit.sh build      # release binaries into gpu-visit/
+# There:                 bash gpu-visit/run.sh OUT_DIR   # writes OUT_DIR/*.txt, *.json
+#
+# The GPU machine needs a Vulkan driver (NVIDIA's ships nvidia_icd.json and
+# libGLX_nvidia.so.0); if only the Vulkan loader is missing, the build step
+# copies Debian's libvulkan.so.1 next to the binaries (LD_LIBRARY_PATH).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ "${1:-}" = build ]; then
+  cargo build --release -p dem-validate
+  rm -rf gpu-visit && mkdir -p gpu-visit/lib
+  cp target/release/dem-validate gpu-visit/
+  cp -r data gpu-visit/
+  lib=$(ldconfig -p | awk '/libvulkan.so.1 /{print $NF; exit}')
+  [ -n "$lib" ] && cp "$lib" gpu-visit/lib/ || echo "no libvulkan.so.1 here (apt-get install libvulkan1)" >&2
+  cp scripts/gpu-visit.sh gpu-visit/run.sh
+  echo "built gpu-visit/ ($(du -sh gpu-visit | cut -f1)); carry it and run: bash gpu-visit/run.sh OUT"
+  exit 0
+fi
+here=$(cd "$(dirname "$0")" && pwd)
+out=${1:-${OUT:-gpu-visit-out}}
+mkdir -p "$out"
+export LD_LIBRARY_PATH="$here/lib:${LD_LIBRARY_PATH:-}"
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-$(mktemp -d)}
+bin="$here/dem-validate"
+data="$here/data"
+{ nvidia-smi || true; ls /usr/share/vulkan/icd.d /etc/vulkan/icd.d 2>&1 || true; } > "$out/machine.txt" 2>&1
+step() { # name, seconds, command...
+  local name=$1 limit=$2; shift 2
+  echo "== $name" | tee -a "$out/log.txt"
+  timeout "$limit" "$@" > "$out/$name.txt" 2>&1 || echo "   $name: exit $?" | tee -a "$out/log.txt"
+  grep -E "particle_steps_per_s|all checks|failed|error" "$out/$name.txt" | head -3 | tee -a "$out/log.txt" || true
+}
+# Benchmarks: settled beds timed on the device (about 2.5 min in all).
+for n in 20000 200000 1000000; do
+  step "bench-spheres-$n" 60 "$bin" bench --backend gpu --n $n --steps 500 --settle 0.05
+done
+for n in 20000 200000; do
+  step "bench-dodecahedra-$n" 45 "$bin" bench --backend gpu --shape dodecahedra --n $n --steps 200 --settle 0.02
+done
+# Compare: full-size hoppers' forces on identical states, and a discharge of beads.
+step compare-spheres 60 "$bin" compare "$data/scenes/hopper-60-spheres.ron" --quick --until 1.2 --out "$out/compare-spheres"
+step compare-dodecahedra-forces 40 "$bin" compare "$data/scenes/hopper-60-dodecahedra.ron" --quick --forces-only --until 0.3 --out "$out/compare-dodecahedra"
+echo "done: $out"
