@@ -98,14 +98,18 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
 
 /// The same bed on the GPU backend: settled and timed on the device.
 fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
-    let gpu = dem_gpu::device::Gpu::new().map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?;
+    let gpu = dem_gpu::device::Gpu::new()
+        .map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?;
     let adapter = gpu.describe();
     let stop = |e: dem_core::RunError| Failure::Stopped(e.to_string());
     let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
     let t0 = Instant::now();
     let settle_steps = (args.settle / DT).round() as u64;
     let mut sim = if settle_steps > 0 {
-        eprintln!("settling {} {:?} on the GPU for {} s ({settle_steps} steps, e = 0.1)...", args.n, args.shape, args.settle);
+        eprintln!(
+            "settling {} {:?} on the GPU for {} s ({settle_steps} steps, e = 0.1)...",
+            args.n, args.shape, args.settle
+        );
         let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
         let mut settling = dem_gpu::GpuBackend::new(&settle_model, gpu.clone())?;
         settling.step(settle_steps).map_err(stop)?;
@@ -126,9 +130,15 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     let after = sim.query(Fields::NONE).summary;
     let rate = args.n as f64 * args.steps as f64 / wall;
     println!("n                      {}", args.n);
-    println!("shape                  {:?} (separating-axis contact, f32)", args.shape);
+    println!(
+        "shape                  {:?} (separating-axis contact, f32)",
+        args.shape
+    );
     println!("backend                gpu: {adapter}");
-    println!("settle                 {} s simulated, {settle_wall:.1} s wall", args.settle);
+    println!(
+        "settle                 {} s simulated, {settle_wall:.1} s wall",
+        args.settle
+    );
     println!("steps                  {}", args.steps);
     println!("wall_s                 {wall:.3}");
     println!("particle_steps_per_s   {rate:.4e}");

@@ -246,12 +246,27 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
             continue;
         }
         let w = walls[e];
+        // The bounding sphere first (the CPU's wall lists do this): the contact
+        // functions are large, and their local arrays cost even when they miss.
+        let pos = me.pos_radius.xyz;
+        let r = me.pos_radius.w;
+        var n = 0u;
+        if (w.kind == 0u) {
+            if (dot(pos - w.point, w.normal) >= r) {
+                continue;
+            }
+        } else {
+            n = load_polygon(e, &poly);
+            let q = closest_point_on_polygon(pos, &poly, n, w.normal).point;
+            if (dot(pos - q, pos - q) >= r * r) {
+                continue;
+            }
+        }
         var m: Manifold;
         if (w.kind == 0u) {
-            m = polyhedron_plane(mi.shape, me.pos_radius.xyz, me.orient, w.point, w.normal);
+            m = polyhedron_plane(mi.shape, pos, me.orient, w.point, w.normal);
         } else {
-            let n = load_polygon(e, &poly);
-            m = polyhedron_polygon(mi.shape, me.pos_radius.xyz, me.orient, &poly, n, w.normal);
+            m = polyhedron_polygon(mi.shape, pos, me.orient, &poly, n, w.normal);
         }
         if (!m.hit) {
             continue;
