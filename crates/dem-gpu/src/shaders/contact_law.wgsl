@@ -125,16 +125,22 @@ fn contact_force(geo: ContactGeometry, a: Body, b: Body, b_is_wall: bool, m_eff:
     return ContactForce(force_on_a, fn_mag, torque_on_a, torque_on_b, spring);
 }
 
+// The spin of a relative to b (a wall does not turn) and the pair's effective
+// moment of inertia in w (contact_law.rs, relative_spin).
+fn relative_spin(a: Body, b: Body, b_is_wall: bool) -> vec4<f32> {
+    if (b_is_wall) {
+        return vec4<f32>(a.omega, a.inertia);
+    }
+    return vec4<f32>(a.omega - b.omega, a.inertia * b.inertia / (a.inertia + b.inertia));
+}
+
 // Twisting friction and rocking damping of a contact patch (contact_law.rs, patch_torque).
 fn patch_torque(geo: ContactGeometry, a: Body, b: Body, b_is_wall: bool, fn_mag: f32,
                 law: ContactLaw) -> vec3<f32> {
     let n = geo.normal;
-    var w_rel = a.omega;
-    var i_eff = a.inertia;
-    if (!b_is_wall) {
-        w_rel = a.omega - b.omega;
-        i_eff = a.inertia * b.inertia / (a.inertia + b.inertia);
-    }
+    let spin = relative_spin(a, b, b_is_wall);
+    let w_rel = spin.xyz;
+    let i_eff = spin.w;
     let w_n = dot(w_rel, n);
     let inv_pi = 0.31830988618379067;
     let rocking = (w_rel - n * w_n) * (-law.cn * geo.patch_area * inv_pi * 0.25);
@@ -150,12 +156,9 @@ fn patch_torque(geo: ContactGeometry, a: Body, b: Body, b_is_wall: bool, fn_mag:
 fn rolling_torque(geo: ContactGeometry, a: Body, b: Body, b_is_wall: bool, fn_mag: f32,
                   law: ContactLaw) -> vec3<f32> {
     let n = geo.normal;
-    var w_rel = a.omega;
-    var i_eff = a.inertia;
-    if (!b_is_wall) {
-        w_rel = a.omega - b.omega;
-        i_eff = a.inertia * b.inertia / (a.inertia + b.inertia);
-    }
+    let spin = relative_spin(a, b, b_is_wall);
+    let w_rel = spin.xyz;
+    let i_eff = spin.w;
     let w_roll = w_rel - n * dot(w_rel, n);
     let w_mag = length(w_roll);
     if (w_mag == 0.0) {

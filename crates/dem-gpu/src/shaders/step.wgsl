@@ -177,6 +177,20 @@ fn clock() {
     atomicAdd(&status.step, 1u);
 }
 
+// A half kick of particle p by its force f (the CPU's half_kicks): the
+// isotropic kick, or the spin kick of a body whose moments differ.
+fn kick(p: Particle, f: Force, per_mass: vec4<f32>) -> Motion {
+    let mass = p.vel_mass.w;
+    let half_dt = 0.5 * params.dt;
+    var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
+    if (per_mass.w == 0.0) {
+        return half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
+    }
+    m.vel = m.vel + f.force * (half_dt / mass);
+    m.omega = half_kick_spin(m.omega, f.torque, m.orient, 1.0 / (per_mass.xyz * mass), half_dt);
+    return m;
+}
+
 // First half kick and drift (the CPU's half_kicks then drifts).
 @compute @workgroup_size(64)
 fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -185,17 +199,12 @@ fn kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         return;
     }
     let p = particles[i];
-    let f = forces[i];
     let mass = p.vel_mass.w;
-    let half_dt = 0.5 * params.dt;
-    var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
     let per_mass = anisotropy(info[i].shape);
+    var m = kick(p, forces[i], per_mass);
     if (per_mass.w == 0.0) {
-        m = half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
         m = drift(m, params.dt);
     } else {
-        m.vel = m.vel + f.force * (half_dt / mass);
-        m.omega = half_kick_spin(m.omega, f.torque, m.orient, 1.0 / (per_mass.xyz * mass), half_dt);
         m.pos = m.pos + m.vel * params.dt;
         m = free_rotation(m, per_mass.xyz * mass, params.dt);
     }
@@ -256,15 +265,7 @@ fn kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let p = particles[i];
     let f = forces[i];
     let mass = p.vel_mass.w;
-    let half_dt = 0.5 * params.dt;
-    var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
-    let per_mass = anisotropy(info[i].shape);
-    if (per_mass.w == 0.0) {
-        m = half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
-    } else {
-        m.vel = m.vel + f.force * (half_dt / mass);
-        m.omega = half_kick_spin(m.omega, f.torque, m.orient, 1.0 / (per_mass.xyz * mass), half_dt);
-    }
+    let m = kick(p, f, anisotropy(info[i].shape));
     particles[i].vel_mass = vec4<f32>(m.vel, mass);
     particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
     if (!(finite(m.vel) && finite(m.omega))) {
