@@ -881,7 +881,7 @@ fn check_model(model: &Model, gpu: &Gpu) -> Result<(), SceneError> {
     }
     let per_particle = std::mem::size_of::<Particle>().max(std::mem::size_of::<Force>()) as u64;
     let largest = model.particles.len() as u64 * per_particle;
-    if largest > gpu.limits.max_storage_buffer_binding_size as u64 {
+    if largest > gpu.limits.max_storage_buffer_binding_size {
         return Err(SceneError::new(
             "particles",
             format!(

@@ -787,10 +787,11 @@ fn compare_snapshot(
             ),
         ] {
             let ratio = err / tol;
-            if !(ratio <= 1.0) {
+            // NaN counts as out of tolerance.
+            if ratio.is_nan() || ratio > 1.0 {
                 stats.out_of_tolerance += 1;
             }
-            if stats.worst_id.is_none() || !(ratio <= stats.max_ratio) {
+            if stats.worst_id.is_none() || ratio.is_nan() || ratio > stats.max_ratio {
                 stats.max_ratio = ratio;
                 stats.worst_id = Some(*id);
                 stats.worst_error = err;
@@ -1022,9 +1023,12 @@ fn run_figures(seed: u64, log: &RunLog, model: &Model) -> RunFigures {
     }
 }
 
+/// Reads one figure of a run.
+type FigureOf = fn(&RunFigures) -> Option<f64>;
+
 fn bulk_figures(reference: &[RunFigures], candidate: &[RunFigures], n: usize) -> Vec<FigureCheck> {
     let mean_mass = reference[0].fill_mass_kg / n.max(1) as f64;
-    let pick: [(&'static str, fn(&RunFigures) -> Option<f64>); 4] = [
+    let pick: [(&'static str, FigureOf); 4] = [
         ("steady_rate_kg_s", |r| r.flow.steady_rate_kg_s),
         ("t50_s", |r| r.flow.t50_s),
         ("t90_s", |r| r.flow.t90_s),
