@@ -146,13 +146,61 @@ fn a_missing_file_and_bad_options_are_clear() {
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--until"));
-    let (o, _) = run_scene(
-        "gpu",
-        &scene(MATERIAL, &bead_at(0.01), ""),
-        &["--backend", "gpu"],
+}
+
+#[test]
+fn the_gpu_backend_runs_or_says_how_to_get_an_adapter() {
+    let text = scene(MATERIAL, &bead_at(0.01), "");
+    // No adapter (none matches the name asked for): a clear error, exit 2.
+    let dir = scratch("no-gpu");
+    let path = dir.join("scene.ron");
+    std::fs::write(&path, &text).unwrap();
+    let o = bin()
+        .args(["run", "--quiet", "--backend", "gpu"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("mesa-vulkan-drivers") && err.contains("--backend cpu"),
+        "{err}"
     );
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--backend cpu"));
+    assert!(!err.contains("panicked"), "{err}");
+    // auto falls back to the CPU and says so.
+    let o = bin()
+        .args(["run", "--quiet", "--backend", "auto"])
+        .arg(&path)
+        .arg("--out")
+        .arg(dir.join("out-auto"))
+        .env("WGPU_ADAPTER_NAME", "no-such-adapter-anywhere")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("using the CPU"), "{err}");
+    // Where there is an adapter (CI: lavapipe), the GPU runs the scene.
+    if dem_gpu::device::Gpu::for_tests().is_none() {
+        return;
+    }
+    let (o, out) = run_scene("gpu", &text, &["--backend", "gpu"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        read(&out.join("summary.json")).contains("\"backend\": \"gpu"),
+        "the summary names the GPU"
+    );
+    let (o, _) = run_scene(
+        "gpu-f64",
+        &text,
+        &["--backend", "gpu", "--precision", "f64"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("computes in f32"), "{err}");
 }
 
 fn read(path: &Path) -> String {
