@@ -149,7 +149,7 @@ fn polygons(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     let n = c.misc.x;
     var m = poly_no_manifold();
     for (var t = 0u; t < c.misc.y; t++) {
-        var v: array<vec3<f32>, 16>;
+        var v: Polygon;
         for (var k = 0u; k < n; k++) {
             v[k] = walls[c.head.w + t * n + k].xyz;
         }

@@ -3,7 +3,9 @@
 // helpers. Quaternions are vec4 (x, y, z, w), WGSL's order; the Rust side
 // stores (w, x, y, z) and converts at upload.
 
-// A wall polygon's vertices, in a function-local array (at most 16).
+// A wall polygon's vertices, in a function-local array (at most 16). Write
+// `Polygon`, never the array type again: naga (wgpu 30) treats a second spelling
+// as another type and refuses the call.
 alias Polygon = array<vec3<f32>, 16>;
 
 struct ContactGeometry {
