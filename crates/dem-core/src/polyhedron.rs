@@ -248,6 +248,14 @@ pub struct PolyhedronShape {
 }
 
 impl PolyhedronShape {
+    /// Whether the principal moments are equal (to the isotropy tolerance): such
+    /// a body, every platonic solid among them, rotates like a sphere on every
+    /// backend.
+    pub fn is_isotropic(&self) -> bool {
+        let i = self.inertia_per_mass;
+        (i.max() - i.min()) <= ISOTROPY_TOLERANCE * i.max()
+    }
+
     /// The convex hull of `points` as a particle shape. With `require_convex`,
     /// every point must be a corner of the hull (so a typo in a vertex list
     /// is caught instead of silently hulled away); without it, points inside

@@ -46,8 +46,7 @@ impl<R: Real> Shapes<R> {
             match s.polyhedron() {
                 None => out.poly_of_shape.push(SPHERE),
                 Some(p) => {
-                    let i = p.inertia_per_mass;
-                    let isotropic = (i.max() - i.min()) <= 1e-9 * i.max();
+                    let isotropic = p.is_isotropic();
                     let exact = match rule {
                         PolyhedronContact::SeparatingAxis => None,
                         PolyhedronContact::Exact => {
@@ -70,7 +69,7 @@ impl<R: Real> Shapes<R> {
                     out.poly_of_shape.push(out.polyhedra.len() as u16);
                     out.polyhedra.push(Polyhedron {
                         geometry: p.geometry.cast(),
-                        anisotropic: (!isotropic).then(|| vec_of(i.into())),
+                        anisotropic: (!isotropic).then(|| vec_of(p.inertia_per_mass.into())),
                         exact,
                     });
                 }

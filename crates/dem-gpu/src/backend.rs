@@ -7,7 +7,7 @@
 use crate::device::{compose, workgroups, Gpu, WORKGROUP};
 use crate::layout::{
     Discharge as GpuDischarge, Force, Info, PairLaw, Params, Particle, Sink, Spring, Status, Wall,
-    FAILED_NON_FINITE, FAILED_OVERLAP, FAILED_SPRINGS, NONE, WALL_KEY,
+    FAILED_NON_FINITE, FAILED_OVERLAP, FAILED_SPRINGS, FAILED_WALL_TOUCHES, NONE, WALL_KEY,
 };
 use crate::poly_table::PolyTable;
 use dem_core::backend::{energy_scale, restore, Backend, Discharge, Fields, Start, State, Summary};
@@ -227,8 +227,26 @@ impl GpuBackend {
         // Buckets: a power of two about twice the particles, at least one scan block.
         let cells = (2 * slots).next_power_of_two().clamp(256, 1 << 23);
         let max_radius = particles.iter().fold(0.0f64, |m, p| m.max(p.radius));
-        // Cells a hair wider than the longest reach, against rounding at exactly the reach.
-        let cell = (2.0 * max_radius * (1.0 + 1e-6)).max(1e-12);
+        // Cells wider than the longest reach by more than f32 rounding of a
+        // cell index (about 6e-8 of the cells from the origin, a few thousand at most).
+        let cell = (2.0 * max_radius * (1.0 + 1e-4)).max(1e-12);
+        let (lo, hi) = particles.iter().fold(
+            ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+            |(mut lo, mut hi), p| {
+                for c in 0..3 {
+                    lo[c] = lo[c].min(p.position[c]);
+                    hi[c] = hi[c].max(p.position[c]);
+                }
+                (lo, hi)
+            },
+        );
+        let origin: [f32; 3] = std::array::from_fn(|c| {
+            if lo[c].is_finite() {
+                (0.5 * (lo[c] + hi[c])) as f32
+            } else {
+                0.0
+            }
+        });
         let (tangential, kt_ratio, ct_ratio) = match model.contact.tangential {
             TangentialModel::StickSlip => (0, 0.0, 0.0),
             TangentialModel::CundallStrack {
@@ -247,11 +265,13 @@ impl GpuBackend {
             n_walls: walls.len() as u32,
             n_sinks: model.sinks.len() as u32,
             n_materials: model.materials.len() as u32,
-            max_overlap: model.limits.max_overlap as f32,
+            max_overlap: f32_at_most(model.limits.max_overlap),
             tangential,
             kt_ratio,
             ct_ratio,
             spring_slots: if tangential == 1 { SPRING_SLOTS } else { 0 },
+            grid_origin: origin,
+            _pad: 0.0,
         };
         let gpu_particles: Vec<Particle> = particles.iter().map(particle).collect();
         let infos: Vec<Info> = particles
@@ -279,7 +299,7 @@ impl GpuBackend {
         let status = Status {
             step: steps as u32,
             nan_id: NONE,
-            spring_id: NONE,
+            capacity_id: NONE,
             ..Status::default()
         };
         let spring_count = (slots * params.spring_slots).max(1) as usize;
@@ -519,9 +539,20 @@ impl GpuBackend {
                 step,
                 problem: format!(
                     "particle {} has more than {SPRING_SLOTS} contacts with tangential springs, the GPU backend's capacity",
-                    status.spring_id
+                    status.capacity_id
                 ),
                 fix: "use the stick-slip tangential law, or run this scene with --backend cpu".into(),
+            };
+        }
+        if status.failed & FAILED_WALL_TOUCHES != 0 {
+            return RunError {
+                time,
+                step,
+                problem: format!(
+                    "particle {} touches more wall elements at once than the GPU backend holds (8 after merging)",
+                    status.capacity_id
+                ),
+                fix: "use coarser wall meshes (fewer triangles meeting where particles rest), or run this scene with --backend cpu".into(),
             };
         }
         debug_assert!(status.failed & FAILED_OVERLAP != 0);
@@ -715,6 +746,17 @@ impl Backend for GpuBackend {
     }
 }
 
+/// The largest f32 not above `x`: the device compares f32 ratios with it as
+/// the CPU compares with `x`.
+fn f32_at_most(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x {
+        f32::from_bits(f.to_bits() - 1)
+    } else {
+        f
+    }
+}
+
 fn workgroup_count(threads: u32) -> u32 {
     let (x, y) = workgroups(threads);
     x * y
@@ -866,20 +908,27 @@ fn check_model(model: &Model, gpu: &Gpu) -> Result<(), SceneError> {
         )
         .in_file(file));
     }
-    let need = 19;
+    // 18 storage buffers in group 0, and the 2 polyhedron tables in group 1.
+    let need = if model.has_polyhedra() { 20 } else { 18 };
     let have = gpu.limits.max_storage_buffers_per_shader_stage;
-    if have < need + 2 {
+    if have < need {
         return Err(SceneError::new(
             "--backend gpu",
             format!(
-                "the adapter {} binds {have} storage buffers per shader; the GPU backend needs {}",
+                "the adapter {} binds {have} storage buffers per shader; the GPU backend needs {need}",
                 gpu.info.name,
-                need + 2
             ),
             "use another adapter (WGPU_ADAPTER_NAME, WGPU_BACKEND=vulkan) or --backend cpu",
         ));
     }
-    let per_particle = std::mem::size_of::<Particle>().max(std::mem::size_of::<Force>()) as u64;
+    let springs = if model.contact.tangential.has_history() {
+        SPRING_SLOTS as usize * std::mem::size_of::<Spring>()
+    } else {
+        0
+    };
+    let per_particle = std::mem::size_of::<Particle>()
+        .max(std::mem::size_of::<Force>())
+        .max(springs) as u64;
     let largest = model.particles.len() as u64 * per_particle;
     if largest > gpu.limits.max_storage_buffer_binding_size {
         return Err(SceneError::new(

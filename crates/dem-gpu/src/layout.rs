@@ -29,6 +29,9 @@ pub struct Params {
     pub kt_ratio: f32,
     pub ct_ratio: f32,
     pub spring_slots: u32,
+    /// Cells are counted from here (the middle of the particles at the start).
+    pub grid_origin: [f32; 3],
+    pub _pad: f32,
 }
 
 /// One particle's motion, f32.
@@ -112,6 +115,7 @@ pub struct PairLaw {
 pub const FAILED_NON_FINITE: u32 = 1;
 pub const FAILED_OVERLAP: u32 = 2;
 pub const FAILED_SPRINGS: u32 = 4;
+pub const FAILED_WALL_TOUCHES: u32 = 8;
 
 /// The device's clock, failure flags and discharge counter.
 #[repr(C)]
@@ -122,7 +126,8 @@ pub struct Status {
     pub stopped: u32,
     pub nan_id: u32,
     pub overlap_bits: u32,
-    pub spring_id: u32,
+    /// The lowest id whose springs or wall contacts overflowed.
+    pub capacity_id: u32,
     pub discharged: u32,
     pub _pad: u32,
 }
@@ -153,7 +158,7 @@ mod tests {
 
     #[test]
     fn layouts_match_the_shaders() {
-        assert_eq!(size_of::<Params>(), 64);
+        assert_eq!(size_of::<Params>(), 80);
         assert_eq!(size_of::<Particle>(), 64);
         assert_eq!(size_of::<Info>(), 16);
         assert_eq!(size_of::<Force>(), 48);

@@ -26,7 +26,7 @@ use std::sync::Arc;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPolyShape {
     /// Principal moments of inertia / mass (ascending), and 1.0 if they
-    /// differ (by more than [`ISOTROPY_TOLERANCE`] of the largest), else 0.0.
+    /// differ (`PolyhedronShape::is_isotropic`, the CPU's rule too), else 0.0.
     pub inertia_per_mass: [f32; 4],
     /// Bounding radius, inscribed radius, 0, 0.
     pub radii: [f32; 4],
@@ -35,11 +35,6 @@ pub struct GpuPolyShape {
     /// First face range, first face-vertex word, first edge, edge count.
     pub lists: [u32; 4],
 }
-
-/// Principal moments that agree to this fraction of the largest count as
-/// equal (the platonic solids, whose computed moments differ by rounding):
-/// such a body rotates like a sphere.
-pub const ISOTROPY_TOLERANCE: f64 = 1e-6;
 
 /// The model's polyhedral shapes, ready to upload.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -88,7 +83,11 @@ impl PolyTable {
             }
             stored.push(Arc::as_ptr(poly));
             table.index_of_shape.push(table.shapes.len() as u32);
-            let header = table.push_geometry(&g.cast::<f32>(), &poly.inertia_per_mass);
+            let header = table.push_geometry(
+                &g.cast::<f32>(),
+                &poly.inertia_per_mass,
+                !poly.is_isotropic(),
+            );
             table.shapes.push(header);
         }
         Ok(table)
@@ -99,6 +98,7 @@ impl PolyTable {
         &mut self,
         g: &ConvexPolyhedron<f32>,
         inertia_per_mass: &nalgebra::Vector3<f64>,
+        anisotropic: bool,
     ) -> GpuPolyShape {
         let data = &mut self.data;
         let at = |data: &Vec<[f32; 4]>| data.len() as u32;
@@ -131,8 +131,6 @@ impl PolyTable {
                 .map(|e| [e.a as f32, e.b as f32, e.faces[0] as f32, e.faces[1] as f32]),
         );
         let i = inertia_per_mass;
-        let largest = i.max();
-        let anisotropic = i.max() - i.min() > ISOTROPY_TOLERANCE * largest;
         GpuPolyShape {
             inertia_per_mass: [
                 i.x as f32,

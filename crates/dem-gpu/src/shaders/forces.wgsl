@@ -38,7 +38,7 @@ fn old_spring(i: u32, key: u32) -> vec3<f32> {
 
 fn keep_spring(i: u32, sum: ptr<function, Sum>, key: u32, xi: vec3<f32>) {
     if ((*sum).springs == params.spring_slots) {
-        atomicMin(&status.spring_id, info[i].id);
+        atomicMin(&status.capacity_id, info[i].id);
         fail(4u);
         return;
     }
@@ -185,7 +185,12 @@ fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
             t.geo = touch.geo;
             t.region = touch.region;
         }
-        if (t.geo.hit && count < MAX_WALL_TOUCHES) {
+        if (t.geo.hit) {
+            if (count == MAX_WALL_TOUCHES) {
+                atomicMin(&status.capacity_id, mi.id);
+                fail(8u);
+                break;
+            }
             touches[count] = t;
             count += 1u;
         }
@@ -249,7 +254,8 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
         // The bounding sphere first (the CPU's wall lists do this): the contact
         // functions are large, and their local arrays cost even when they miss.
         let pos = me.pos_radius.xyz;
-        let r = me.pos_radius.w;
+        // A hair beyond the bounding radius: a vertex at it may touch after rounding.
+        let r = me.pos_radius.w * (1.0 + 1e-5);
         var n = 0u;
         if (w.kind == 0u) {
             if (dot(pos - w.point, w.normal) >= r) {
@@ -279,7 +285,12 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
                 break;
             }
         }
-        if (!found && count < MAX_WALL_TOUCHES) {
+        if (!found) {
+            if (count == MAX_WALL_TOUCHES) {
+                atomicMin(&status.capacity_id, mi.id);
+                fail(8u);
+                break;
+            }
             merged[count] = m;
             first[count] = e;
             count += 1u;
@@ -293,7 +304,7 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
 @compute @workgroup_size(64)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
-    if (i >= params.n || stopped()) {
+    if (i >= params.n || halted()) {
         return;
     }
     let mi = info[i];

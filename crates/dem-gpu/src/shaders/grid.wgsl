@@ -8,7 +8,7 @@
 fn cell_of_pos(p: vec3<f32>) -> vec3<i32> {
     // Clamped so that a particle far away (about to be stopped as non-finite
     // or leaving) still gets a cell.
-    return vec3<i32>(clamp(floor(p * params.inv_cell), vec3<f32>(-1.0e9), vec3<f32>(1.0e9)));
+    return vec3<i32>(clamp(floor((p - params.grid_origin) * params.inv_cell), vec3<f32>(-1.0e9), vec3<f32>(1.0e9)));
 }
 
 fn bucket(c: vec3<i32>) -> u32 {
@@ -19,7 +19,7 @@ fn bucket(c: vec3<i32>) -> u32 {
 @compute @workgroup_size(64)
 fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = thread_index(gid, nwg);
-    if (k >= params.cells || stopped()) {
+    if (k >= params.cells || halted()) {
         return;
     }
     atomicStore(&cell_count[k], 0u);
@@ -28,7 +28,7 @@ fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
 @compute @workgroup_size(64)
 fn grid_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
-    if (i >= params.n || stopped()) {
+    if (i >= params.n || halted()) {
         return;
     }
     if (info[i].alive == 0u) {
@@ -62,7 +62,7 @@ fn scan_workgroup(lid: u32) {
 fn scan_blocks(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let lid = lid3.x;
     let k = wid.x * SCAN_BLOCK + lid;
-    let stop = stopped();
+    let stop = halted();
     var v = 0u;
     if (k < params.cells && !stop) {
         v = atomicLoad(&cell_count[k]);
@@ -85,7 +85,7 @@ fn scan_sums(@builtin(local_invocation_id) lid3: vec3<u32>) {
     let blocks = params.cells / SCAN_BLOCK;
     let per = (blocks + SCAN_BLOCK - 1u) / SCAN_BLOCK;
     let first = lid * per;
-    let stop = stopped();
+    let stop = halted();
     var total = 0u;
     for (var k = first; k < min(first + per, blocks); k++) {
         total = total + block_sums[k];
@@ -109,7 +109,7 @@ fn scan_sums(@builtin(local_invocation_id) lid3: vec3<u32>) {
 @compute @workgroup_size(256)
 fn scan_add(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let k = wid.x * SCAN_BLOCK + lid3.x;
-    if (k >= params.cells || stopped()) {
+    if (k >= params.cells || halted()) {
         return;
     }
     let s = cell_start[k] + block_sums[wid.x];
@@ -120,7 +120,7 @@ fn scan_add(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id
 @compute @workgroup_size(64)
 fn grid_scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
-    if (i >= params.n || stopped() || cell_of[i] == NONE) {
+    if (i >= params.n || halted() || cell_of[i] == NONE) {
         return;
     }
     sorted[atomicAdd(&cell_fill[cell_of[i]], 1u)] = i;
@@ -131,7 +131,7 @@ fn grid_scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 @compute @workgroup_size(64)
 fn grid_sort(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let b = thread_index(gid, nwg);
-    if (b >= params.cells || stopped()) {
+    if (b >= params.cells || halted()) {
         return;
     }
     let s = cell_start[b];

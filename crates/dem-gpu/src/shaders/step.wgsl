@@ -23,6 +23,10 @@ struct Params {
     ct_ratio: f32,
     // Spring slots per particle (Cundall-Strack), else 0.
     spring_slots: u32,
+    // The grid's origin (the middle of the particles at the start): cells are
+    // counted from it, so that f32 rounding of far coordinates stays small.
+    grid_origin: vec3<f32>,
+    _pad: f32,
 }
 
 struct Particle {
@@ -84,13 +88,15 @@ struct PairLaw {
 
 struct Status {
     step: atomic<u32>,
-    // Bits: 1 a non-finite value, 2 an overlap beyond the limit, 4 spring slots full.
+    // Bits: 1 a non-finite value, 2 an overlap beyond the limit, 4 spring slots
+    // full, 8 more wall contacts than the gather holds.
     failed: atomic<u32>,
     // Set by the clock of the step after a failure: every kernel then does nothing.
     stopped: atomic<u32>,
     nan_id: atomic<u32>,
     overlap_bits: atomic<u32>,
-    spring_id: atomic<u32>,
+    // The lowest id of a particle whose springs or wall contacts overflowed.
+    capacity_id: atomic<u32>,
     discharged: atomic<u32>,
     _pad: u32,
 }
@@ -140,6 +146,12 @@ fn stopped() -> bool {
     return atomicLoad(&status.stopped) != 0u;
 }
 
+// Stopped, or a non-finite value found by this step's drift: the CPU stops
+// right after the drift, so the rest of the step does not run either.
+fn halted() -> bool {
+    return stopped() || (atomicLoad(&status.failed) & 1u) != 0u;
+}
+
 fn fail(bit: u32) {
     atomicOr(&status.failed, bit);
 }
@@ -164,8 +176,9 @@ fn anisotropy(shape: u32) -> vec4<f32> {
 }
 
 fn finite(v: vec3<f32>) -> bool {
-    // NaN fails every comparison; infinities exceed the largest float.
-    return all(abs(v) <= vec3<f32>(3.4028235e38));
+    // On the bits: a shader compiler may assume no NaN and fold comparisons away.
+    let exponent = bitcast<vec3<u32>>(v) & vec3<u32>(0x7f800000u);
+    return all(exponent != vec3<u32>(0x7f800000u));
 }
 
 @compute @workgroup_size(1)
@@ -236,7 +249,7 @@ fn potential_energy(p: Particle) -> f32 {
 @compute @workgroup_size(64)
 fn sinks_remove(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
-    if (i >= params.n || stopped() || info[i].alive == 0u) {
+    if (i >= params.n || halted() || info[i].alive == 0u) {
         return;
     }
     let p = particles[i];
@@ -259,7 +272,7 @@ fn sinks_remove(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 @compute @workgroup_size(64)
 fn kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
-    if (i >= params.n || stopped() || info[i].alive == 0u) {
+    if (i >= params.n || halted() || info[i].alive == 0u) {
         return;
     }
     let p = particles[i];
