@@ -35,14 +35,19 @@ step() { # name, seconds, command...
   timeout "$limit" "$@" > "$out/$name.txt" 2>&1 || echo "   $name: exit $?" | tee -a "$out/log.txt"
   grep -E "particle_steps_per_s|all checks|failed|error" "$out/$name.txt" | head -3 | tee -a "$out/log.txt" || true
 }
-# Benchmarks: settled beds timed on the device (about 2.5 min in all).
+# Benchmarks: settled beds timed on the device (the time limits of all steps add up to under 5 minutes).
 for n in 20000 200000 1000000; do
-  step "bench-spheres-$n" 60 "$bin" bench --backend gpu --n $n --steps 500 --settle 0.05
+  step "bench-spheres-$n" 30 "$bin" bench --backend gpu --n $n --steps 500 --settle 0.05
 done
 for n in 20000 200000; do
-  step "bench-dodecahedra-$n" 45 "$bin" bench --backend gpu --shape dodecahedra --n $n --steps 200 --settle 0.02
+  step "bench-dodecahedra-$n" 30 "$bin" bench --backend gpu --shape dodecahedra --n $n --steps 200 --settle 0.02
 done
 # Compare: full-size hoppers' forces on identical states, and a discharge of beads.
-step compare-spheres 60 "$bin" compare "$data/scenes/hopper-60-spheres.ron" --quick --until 1.2 --out "$out/compare-spheres"
-step compare-dodecahedra-forces 40 "$bin" compare "$data/scenes/hopper-60-dodecahedra.ron" --quick --forces-only --until 0.3 --out "$out/compare-dodecahedra"
+step compare-spheres 45 "$bin" compare "$data/scenes/hopper-60-spheres.ron" --quick --until 1.2 --out "$out/compare-spheres"
+step compare-dodecahedra-forces 25 "$bin" compare "$data/scenes/hopper-60-dodecahedra.ron" --quick --forces-only --until 0.3 --out "$out/compare-dodecahedra"
+# Every scene starts and steps on the GPU (0.02 s each; at most 6 s each).
+for scene in "$data"/scenes/*.ron; do
+  name=$(basename "$scene" .ron)
+  step "run-$name" 6 "$bin" run "$scene" --backend gpu --until 0.02 --quiet --out "$out/run-$name"
+done
 echo "done: $out"
