@@ -15,7 +15,7 @@ if [ "${1:-}" = build ]; then
   rm -rf gpu-visit && mkdir -p gpu-visit/lib
   cp target/release/dem-validate gpu-visit/
   cp -r data gpu-visit/
-  lib=$(ldconfig -p | awk '/libvulkan.so.1 /{print $NF; exit}')
+  lib=$(ldconfig -p | awk '/libvulkan.so.1 /{p=$NF} END{print p}')
   [ -n "$lib" ] && cp "$lib" gpu-visit/lib/ || echo "no libvulkan.so.1 here (apt-get install libvulkan1)" >&2
   cp scripts/gpu-visit.sh gpu-visit/run.sh
   echo "built gpu-visit/ ($(du -sh gpu-visit | cut -f1)); carry it and run: bash gpu-visit/run.sh OUT"
