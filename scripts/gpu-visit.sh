@@ -14,6 +14,8 @@ if [ "${1:-}" = build ]; then
   cargo build --release -p dem-validate
   rm -rf gpu-visit && mkdir -p gpu-visit/lib
   cp target/release/dem-validate gpu-visit/
+  # Without debug info: the device tool carries at most 64 MiB.
+  strip gpu-visit/dem-validate || true
   cp -r data gpu-visit/
   lib=$(ldconfig -p | awk '/libvulkan.so.1 /{p=$NF} END{print p}')
   [ -n "$lib" ] && cp "$lib" gpu-visit/lib/ || echo "no libvulkan.so.1 here (apt-get install libvulkan1)" >&2
