@@ -976,3 +976,40 @@ fn bind_group_layouts(gpu: &Gpu) -> [wgpu::BindGroupLayout; 2] {
 
 #[allow(dead_code)]
 const _: () = assert!(WORKGROUP == 64, "the shaders' @workgroup_size(64)");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_gate_goes_at_the_cpus_step() {
+        // The CPU keeps a wall while steps * dt < removed_at, in f64.
+        for (t, dt) in [
+            (0.6, 1e-5),
+            (0.8, 1e-5),
+            (0.1, 3e-7),
+            (1e-5, 1e-5),
+            (0.0, 1e-5),
+        ] {
+            let s = removed_step(Some(t), dt) as u64;
+            assert!((s as f64) * dt >= t, "gone at step {s} for t = {t}");
+            assert!(
+                s == 0 || ((s - 1) as f64) * dt < t,
+                "still there at step {} for t = {t}",
+                s - 1
+            );
+        }
+        assert_eq!(removed_step(None, 1e-5), NONE);
+    }
+
+    #[test]
+    fn the_overlap_limit_is_never_rounded_up() {
+        for x in [0.1, 0.05, 0.3, 1.0 / 3.0, 0.25] {
+            let f = f32_at_most(x);
+            assert!(
+                f as f64 <= x && f32::from_bits(f.to_bits() + 1) as f64 > x,
+                "{x} -> {f}"
+            );
+        }
+    }
+}
