@@ -44,12 +44,13 @@ done
 for n in 20000 200000; do
   step "bench-dodecahedra-$n" 30 "$bin" bench --backend gpu --shape dodecahedra --n $n --steps 200 --settle 0.02
 done
-# Compare: full-size hoppers' forces on identical states, and a discharge of beads.
+# Compare: the full bead hopper to 1.2 s (forces and discharge), and 200 dodecahedra
+# through the gate (the f64 reference of 2000 would take the whole visit).
 step compare-spheres 45 "$bin" compare "$data/scenes/hopper-60-spheres.ron" --quick --until 1.2 --out "$out/compare-spheres"
-step compare-dodecahedra-forces 25 "$bin" compare "$data/scenes/hopper-60-dodecahedra.ron" --quick --forces-only --until 0.3 --out "$out/compare-dodecahedra"
-# Every scene starts and steps on the GPU (0.02 s each; at most 6 s each).
+step compare-dodecahedra 50 "$bin" compare "$data/scenes/hopper-60-dodecahedra.ron" --quick --particles 200 --until 1.1 --out "$out/compare-dodecahedra"
+# Every scene starts and steps on the GPU (0.02 s each; at most 4 s each).
 for scene in "$data"/scenes/*.ron; do
   name=$(basename "$scene" .ron)
-  step "run-$name" 6 "$bin" run "$scene" --backend gpu --until 0.02 --quiet --out "$out/run-$name"
+  step "run-$name" 4 "$bin" run "$scene" --backend gpu --until 0.02 --quiet --out "$out/run-$name"
 done
 echo "done: $out"
