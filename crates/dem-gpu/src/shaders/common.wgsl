@@ -21,6 +21,26 @@ struct ContactGeometry {
     hit: bool,
 }
 
+// A polyhedron contact as the Rust Manifold keeps it (polyhedron_contact.rs) (sums, so that pieces of one contact merge);
+// hit = false is the Rust None.
+struct Manifold {
+    // Unit normal from b to a.
+    normal: vec3<f32>,
+    // The largest depth of the contact's points.
+    overlap: f32,
+    // sum d_i p_i.
+    weighted_sum: vec3<f32>,
+    // sum d_i.
+    weight: f32,
+    // int d p over the patch.
+    patch_moment: vec3<f32>,
+    // int d over the patch.
+    patch_weight: f32,
+    // The patch's area (projected on the reference plane).
+    patch_area: f32,
+    hit: bool,
+}
+
 fn no_contact() -> ContactGeometry {
     return ContactGeometry(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0, false);
 }

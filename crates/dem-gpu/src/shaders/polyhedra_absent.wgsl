@@ -1,17 +1,6 @@
 // Composed instead of polyhedron_contact.wgsl for scenes of spheres alone, so
 // that their kernels carry none of the polyhedron code (the branches that
-// would call it are never taken).
-
-struct Manifold {
-    normal: vec3<f32>,
-    overlap: f32,
-    weighted_sum: vec3<f32>,
-    weight: f32,
-    patch_moment: vec3<f32>,
-    patch_weight: f32,
-    patch_area: f32,
-    hit: bool,
-}
+// would call it are never taken). `Manifold` itself is in common.wgsl.
 
 fn manifold_geometry(m: Manifold) -> ContactGeometry {
     return no_contact();

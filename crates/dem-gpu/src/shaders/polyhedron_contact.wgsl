@@ -38,25 +38,7 @@ struct PolyShape {
 @group(1) @binding(0) var<storage, read> poly_shapes: array<PolyShape>;
 @group(1) @binding(1) var<storage, read> poly_data: array<vec4<f32>>;
 
-// Mirrors the Rust Manifold (sums, so that pieces of one contact merge);
-// hit = false is the Rust None.
-struct Manifold {
-    // Unit normal from b to a.
-    normal: vec3<f32>,
-    // The largest depth of the contact's points.
-    overlap: f32,
-    // sum d_i p_i.
-    weighted_sum: vec3<f32>,
-    // sum d_i.
-    weight: f32,
-    // int d p over the patch.
-    patch_moment: vec3<f32>,
-    // int d over the patch.
-    patch_weight: f32,
-    // The patch's area (projected on the reference plane).
-    patch_area: f32,
-    hit: bool,
-}
+// `Manifold` (the Rust Manifold) is in common.wgsl: the step composes it without this file.
 
 const POLY_MAX_VERTICES: u32 = 64u;
 const POLY_MAX_FACE_VERTICES: u32 = 16u;
