@@ -104,20 +104,10 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     let stop = |e: dem_core::RunError| Failure::Stopped(e.to_string());
     let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
     let t0 = Instant::now();
-    let settle_steps = (args.settle / DT).round() as u64;
-    let mut sim = if settle_steps > 0 {
-        eprintln!(
-            "settling {} {:?} on the GPU for {} s ({settle_steps} steps, e = 0.1)...",
-            args.n, args.shape, args.settle
-        );
-        let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
-        let mut settling = dem_gpu::GpuBackend::new(&settle_model, gpu.clone())?;
-        settling.step(settle_steps).map_err(stop)?;
-        let settled = settling.query(Fields::MOTION);
-        drop(settling);
-        let mut sim = dem_gpu::GpuBackend::new(&timed_model, gpu)?;
-        sim.reset(Start::Saved(&timed_model, &settled))?;
-        sim
+    let mut sim = if args.settle > 0.0 {
+        settled(args, &timed_model, |m, _| {
+            Ok(dem_gpu::GpuBackend::new(m, gpu.clone())?)
+        })?
     } else {
         dem_gpu::GpuBackend::new(&timed_model, gpu)?
     };
@@ -149,6 +139,30 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The timed bed restarted from the bench bed settled with e = 0.1 (it comes
+/// to rest sooner) for `--settle` s. `open(model, settling)` builds a backend.
+fn settled<B: Backend>(
+    args: &BenchArgs,
+    timed_model: &Model,
+    mut open: impl FnMut(&Model, bool) -> Result<B, Failure>,
+) -> Result<B, Failure> {
+    let steps = (args.settle / DT).round() as u64;
+    eprintln!(
+        "settling {} {:?} for {} s ({steps} steps, e = 0.1)...",
+        args.n, args.shape, args.settle
+    );
+    let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
+    let mut settling = open(&settle_model, true)?;
+    settling
+        .step(steps)
+        .map_err(|e| Failure::Stopped(e.to_string()))?;
+    let state = settling.query(Fields::MOTION);
+    drop(settling);
+    let mut sim = open(timed_model, false)?;
+    sim.reset(Start::Saved(timed_model, &state))?;
+    Ok(sim)
+}
+
 fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
@@ -159,28 +173,11 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
-    let settle_steps = (args.settle / DT).round() as u64;
-    let mut sim = if settle_steps > 0 {
-        eprintln!(
-            "settling {} {:?} for {} s ({} steps, e = 0.1)...",
-            args.n, args.shape, args.settle, settle_steps
-        );
-        let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
-        let mut settling = CpuBackend::<R>::from_model(
-            settle_model,
-            CpuOptions {
-                threads: 0,
-                ..options
-            },
-        )?;
-        settling
-            .step(settle_steps)
-            .map_err(|e| Failure::Stopped(e.to_string()))?;
-        let settled = settling.query(Fields::MOTION);
-        drop(settling);
-        let mut sim = CpuBackend::<R>::new(&timed_model, options)?;
-        sim.reset(Start::Saved(&timed_model, &settled))?;
-        sim
+    let mut sim = if args.settle > 0.0 {
+        settled(args, &timed_model, |m, settling| {
+            let threads = if settling { 0 } else { options.threads };
+            Ok(CpuBackend::<R>::new(m, CpuOptions { threads, ..options })?)
+        })?
     } else {
         // Memory runs: the backend takes the model's particles (one copy at the peak).
         CpuBackend::<R>::from_model(timed_model, options)?
