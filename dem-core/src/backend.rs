@@ -120,9 +120,63 @@ pub trait Backend {
     fn discharges(&self) -> Vec<Discharge>;
     /// Starts again from a scene or a saved state.
     fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError>;
-    /// Wall-clock seconds spent in each stage of the step so far, for profiling.
-    fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
-        Vec::new()
+    /// Seconds spent in each stage of the step so far, for profiling.
+    fn stage_times(&self) -> StageTimes {
+        StageTimes::default()
+    }
+}
+
+/// How often, in steps, a backend checks that mechanical energy has not grown
+/// (an O(N) sum, too dear for every step).
+pub const ENERGY_CHECK_EVERY: u64 = 200;
+
+/// Seconds spent in each stage of the step, the stages of every backend's
+/// step loop (docs/ARCHITECTURE.md). Wall-contact forces are gathered in the
+/// force pass, so their time is in `forces`. Time a backend cannot put on one
+/// stage (a GPU without timestamp queries) is in `unattributed`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StageTimes {
+    pub integrate: f64,
+    pub sinks: f64,
+    pub neighbours: f64,
+    pub forces: f64,
+    pub checks: f64,
+    pub unattributed: f64,
+}
+
+impl StageTimes {
+    /// The stages by name, in step order.
+    pub fn named(&self) -> [(&'static str, f64); 6] {
+        [
+            ("integrate", self.integrate),
+            ("sinks", self.sinks),
+            ("neighbours", self.neighbours),
+            ("forces", self.forces),
+            ("checks", self.checks),
+            ("unattributed", self.unattributed),
+        ]
+    }
+
+    /// The time spent since `earlier`, stage by stage.
+    pub fn since(&self, earlier: &StageTimes) -> StageTimes {
+        StageTimes {
+            integrate: self.integrate - earlier.integrate,
+            sinks: self.sinks - earlier.sinks,
+            neighbours: self.neighbours - earlier.neighbours,
+            forces: self.forces - earlier.forces,
+            checks: self.checks - earlier.checks,
+            unattributed: self.unattributed - earlier.unattributed,
+        }
+    }
+
+    /// The stages that took any time, for a report line: "integrate 1.2 s, ...".
+    pub fn report(&self, unit: impl Fn(f64) -> String) -> String {
+        self.named()
+            .iter()
+            .filter(|(_, t)| *t > 0.0)
+            .map(|(name, t)| format!("{name} {}", unit(*t)))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 

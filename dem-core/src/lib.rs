@@ -27,7 +27,7 @@ pub mod rng;
 pub mod scene;
 pub mod shape;
 
-pub use backend::{Backend, Discharge, Fields, Start, State, Summary};
-pub use error::{RunError, SceneError};
+pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
+pub use error::{Partner, RunError, SceneError};
 pub use model::Model;
 pub use real::Real;

@@ -14,7 +14,7 @@ fn bin() -> Command {
 
 fn scene(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../data/scenes")
+        .join("../data/scenes")
         .join(format!("{name}.ron"))
 }
 
@@ -181,7 +181,7 @@ fn bad_input_is_exit_code_2_with_the_place() {
     }
 }
 
-// ---- GPU candidate. These need the GPU backend (crates/dem-gpu) to be complete; until
+// ---- GPU candidate. These need the GPU backend (dem-gpu) to be complete; until
 // ---- it is they fail where a GPU is found (or DEM_REQUIRE_GPU is set). On lavapipe
 // ---- (CI's software Vulkan) they are kept to tiny runs.
 

@@ -67,6 +67,13 @@ impl fmt::Display for RunError {
 
 impl std::error::Error for RunError {}
 
+/// What a particle overlaps too deeply: another particle (by id) or a wall (by name).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Partner {
+    Particle(u32),
+    Wall(String),
+}
+
 /// The run errors every backend raises, worded once.
 impl RunError {
     /// A particle's position or velocity is no longer finite.
@@ -79,15 +86,20 @@ impl RunError {
         }
     }
 
-    /// An overlap beyond `limits.max_overlap`; `with` names the two bodies.
+    /// An overlap beyond `limits.max_overlap` between particle `id` and `partner`.
     pub fn overlap(
         time: f64,
         step: u64,
-        with: &str,
+        id: u32,
+        partner: &Partner,
         ratio: f64,
         limit: f64,
         time_step: f64,
     ) -> Self {
+        let with = match partner {
+            Partner::Particle(b) => format!("particles {id} and {b}"),
+            Partner::Wall(name) => format!("particle {id} and wall {name}"),
+        };
         RunError {
             time,
             step,

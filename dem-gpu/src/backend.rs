@@ -10,16 +10,17 @@ use crate::layout::{
     FAILED_NON_FINITE, FAILED_OVERLAP, FAILED_SPRINGS, FAILED_WALL_TOUCHES, NONE, WALL_KEY,
 };
 use crate::poly_table::PolyTable;
-use dem_core::backend::{energy_scale, restore, Backend, Discharge, Fields, Start, State, Summary};
+use dem_core::backend::{
+    energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
+    ENERGY_CHECK_EVERY,
+};
 use dem_core::contact_law::TangentialModel;
-use dem_core::error::{RunError, SceneError};
+use dem_core::error::{Partner, RunError, SceneError};
 use dem_core::geometry::WallElement;
 use dem_core::material::PairStiffness;
 use dem_core::model::{Model, ParticleInit};
 use std::time::{Duration, Instant};
 
-/// How often the energy is checked, in steps (as on the CPU).
-const ENERGY_CHECK_EVERY: u64 = 200;
 /// Most steps encoded into one submission (the host reads the status after each).
 const STEPS_PER_SUBMIT: u64 = 200;
 /// Tangential springs kept per particle (Cundall-Strack scenes only).
@@ -566,20 +567,18 @@ impl GpuBackend {
             .filter(|(_, i)| i.alive != 0)
             .max_by(|(a, ia), (b, ib)| a.ratio.total_cmp(&b.ratio).then(ib.id.cmp(&ia.id)))
             .expect("a failing particle");
-        let with = if f.partner & WALL_KEY != 0 && f.partner != NONE {
+        let partner = if f.partner & WALL_KEY != 0 && f.partner != NONE {
             let element = (f.partner & !WALL_KEY) as usize;
             let (_, wall_of) = element_walls(&self.model);
-            format!(
-                "particle {} and wall {}",
-                i.id, self.model.walls[wall_of[element]].name
-            )
+            Partner::Wall(self.model.walls[wall_of[element]].name.clone())
         } else {
-            format!("particles {} and {}", i.id, f.partner)
+            Partner::Particle(f.partner)
         };
         RunError::overlap(
             time,
             step,
-            &with,
+            i.id,
+            &partner,
             f.ratio as f64,
             self.model.limits.max_overlap,
             dt,
@@ -741,8 +740,11 @@ impl Backend for GpuBackend {
         Ok(())
     }
 
-    fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
-        vec![("device (all stages)", self.device_time.as_secs_f64())]
+    fn stage_times(&self) -> StageTimes {
+        StageTimes {
+            unattributed: self.device_time.as_secs_f64(),
+            ..StageTimes::default()
+        }
     }
 }
 

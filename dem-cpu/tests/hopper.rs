@@ -17,7 +17,7 @@ struct Outcome {
 
 fn discharge(beta: u32, after_gate: f64) -> Outcome {
     let path = format!(
-        "{}/../../data/scenes/hopper-{beta}-spheres.ron",
+        "{}/../data/scenes/hopper-{beta}-spheres.ron",
         env!("CARGO_MANIFEST_DIR")
     );
     let mut scene = Scene::from_ron(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();

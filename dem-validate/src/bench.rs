@@ -187,7 +187,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     sim.step(100).map_err(|e| Failure::Stopped(e.to_string()))?;
     let before = sim.query(Fields::NONE).summary;
     let builds_before = sim.list_builds();
-    let stages_before = sim.stage_seconds();
+    let stages_before = sim.stage_times();
     let t1 = Instant::now();
     sim.step(args.steps)
         .map_err(|e| Failure::Stopped(e.to_string()))?;
@@ -231,13 +231,12 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         "list_builds            {}",
         sim.list_builds() - builds_before
     );
-    let stages: Vec<String> = sim
-        .stage_seconds()
-        .iter()
-        .zip(stages_before.iter())
-        .map(|((name, t), (_, t0))| format!("{name} {:.0}%", 100.0 * (t - t0) / wall))
-        .collect();
-    println!("stages                 {}", stages.join(", "));
+    println!(
+        "stages                 {}",
+        sim.stage_times()
+            .since(&stages_before)
+            .report(|t| format!("{:.0}%", 100.0 * t / wall))
+    );
     println!(
         "state_bytes_per_particle {:.0}",
         sim.state_bytes() as f64 / args.n as f64

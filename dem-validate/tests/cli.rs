@@ -319,7 +319,7 @@ fn a_cube_resting_in_a_corner_of_the_floor_is_refused_when_it_overlaps() {
 fn polyhedra_from_a_shape_file_run_from_the_command_line() {
     // The unit cube of data/shapes/cube.obj scaled to 8 mm, dropped beside a sphere.
     let dir = scratch("shape-file");
-    let shapes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/shapes/cube.obj");
+    let shapes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/shapes/cube.obj");
     std::fs::copy(&shapes, dir.join("cube.obj")).unwrap();
     let particles = format!(
         r#"Particle(shape: File(path: "cube.obj", scale: 0.008), material: "bead", position: (0.0, 0.0, 0.02)),

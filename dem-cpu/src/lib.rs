@@ -32,8 +32,11 @@ mod particles;
 mod shapes;
 mod walls;
 
-use dem_core::backend::{energy_scale, restore, Backend, Discharge, Fields, Start, State, Summary};
-use dem_core::error::{RunError, SceneError};
+use dem_core::backend::{
+    energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
+    ENERGY_CHECK_EVERY,
+};
+use dem_core::error::{Partner, RunError, SceneError};
 use dem_core::integrator::{drift, free_rotation, half_kick, half_kick_spin};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
@@ -44,7 +47,7 @@ use pairs::PairBuffer;
 use particles::Particle;
 use rayon::prelude::*;
 use shapes::Shapes;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use walls::Walls;
 
 /// Settings of the CPU backend that do not change the physics.
@@ -74,19 +77,6 @@ impl Default for CpuOptions {
 
 /// Skin chosen by measurement (docs/BENCHMARKS.md, "Broad phase").
 pub const DEFAULT_SKIN: f64 = 0.1;
-
-/// How often the energy is checked, in steps (an O(N) sum).
-const ENERGY_CHECK_EVERY: u64 = 200;
-
-/// Wall-clock time spent in each stage of the step, for profiling.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct StageTimes {
-    pub integrate: Duration,
-    pub sinks: Duration,
-    pub neighbors: Duration,
-    pub forces: Duration,
-    pub checks: Duration,
-}
 
 pub struct CpuBackend<R: Real = f64> {
     model: Model,
@@ -223,10 +213,6 @@ impl<R: Real> CpuBackend<R> {
 
     pub fn model(&self) -> &Model {
         &self.model
-    }
-
-    pub fn stage_times(&self) -> StageTimes {
-        self.times
     }
 
     /// Neighbour-list rebuilds so far.
@@ -482,17 +468,19 @@ impl<R: Real> CpuBackend<R> {
         if d.ratio <= self.model.limits.max_overlap {
             return Ok(());
         }
-        let with = match d.b {
-            Some(b) => format!("particles {} and {b}", d.a),
-            None => format!(
-                "particle {} and wall {}",
-                d.a, self.model.walls[self.walls.wall_of[d.element as usize] as usize].name
+        let partner = match d.b {
+            Some(b) => Partner::Particle(b),
+            None => Partner::Wall(
+                self.model.walls[self.walls.wall_of[d.element as usize] as usize]
+                    .name
+                    .clone(),
             ),
         };
         Err(RunError::overlap(
             self.time(),
             self.steps,
-            &with,
+            d.a,
+            &partner,
             d.ratio,
             self.model.limits.max_overlap,
             self.model.time_step,
@@ -522,23 +510,23 @@ impl<R: Real> CpuBackend<R> {
         let bad = self.drifts();
         self.steps += 1;
         let t1 = Instant::now();
-        self.times.integrate += t1 - t0;
+        self.times.integrate += (t1 - t0).as_secs_f64();
         if let Some(id) = bad {
             return Err(self.non_finite(id));
         }
         let removed = self.apply_sinks();
         let t2 = Instant::now();
-        self.times.sinks += t2 - t1;
+        self.times.sinks += (t2 - t1).as_secs_f64();
         if removed || self.pool.install(|| self.lists.stale(&self.particles)) {
             self.rebuild_lists();
         }
         let t3 = Instant::now();
-        self.times.neighbors += t3 - t2;
+        self.times.neighbours += (t3 - t2).as_secs_f64();
         self.compute_forces();
         let t4 = Instant::now();
-        self.times.forces += t4 - t3;
+        self.times.forces += (t4 - t3).as_secs_f64();
         let bad = self.half_kicks();
-        self.times.integrate += t4.elapsed();
+        self.times.integrate += t4.elapsed().as_secs_f64();
         if let Some(id) = bad {
             return Err(self.non_finite(id));
         }
@@ -547,7 +535,7 @@ impl<R: Real> CpuBackend<R> {
         if self.steps.is_multiple_of(ENERGY_CHECK_EVERY) {
             self.check_energy()?;
         }
-        self.times.checks += t5.elapsed();
+        self.times.checks += t5.elapsed().as_secs_f64();
         Ok(())
     }
 }
@@ -629,15 +617,8 @@ impl<R: Real> Backend for CpuBackend<R> {
         self.discharges.clone()
     }
 
-    fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
-        let t = &self.times;
-        vec![
-            ("integrate", t.integrate.as_secs_f64()),
-            ("sinks", t.sinks.as_secs_f64()),
-            ("neighbors", t.neighbors.as_secs_f64()),
-            ("forces", t.forces.as_secs_f64()),
-            ("checks", t.checks.as_secs_f64()),
-        ]
+    fn stage_times(&self) -> StageTimes {
+        self.times
     }
 
     fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError> {

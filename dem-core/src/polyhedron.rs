@@ -1102,7 +1102,7 @@ mod tests {
 
     fn fixture(name: &str) -> std::path::PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../data/shapes")
+            .join("../data/shapes")
             .join(name)
     }
 

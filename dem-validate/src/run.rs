@@ -6,7 +6,7 @@
 use crate::discharge::{figures, FlowFigures};
 use crate::{backends, chart, default_out, io_failure, BackendChoice, Failure, Precision};
 use clap::Args;
-use dem_core::{Backend, Fields, Model};
+use dem_core::{Backend, Fields, Model, StageTimes};
 use dem_cpu::{CpuOptions, DEFAULT_SKIN};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The embedded default scene: the lab hopper at beta = 60 deg with 2000 spheres.
-pub const DEFAULT_SCENE: &str = include_str!("../../../data/scenes/hopper-60-spheres.ron");
+pub const DEFAULT_SCENE: &str = include_str!("../../data/scenes/hopper-60-spheres.ron");
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
@@ -72,7 +72,7 @@ struct RunSummary<'a> {
     wall_time_s: f64,
     particle_steps: f64,
     particle_steps_per_s: f64,
-    stage_seconds: Vec<(&'static str, f64)>,
+    stage_seconds: StageTimes,
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
@@ -300,7 +300,7 @@ fn drive(
         wall_time_s: wall,
         particle_steps,
         particle_steps_per_s: particle_steps / wall.max(1e-9),
-        stage_seconds: backend.stage_seconds(),
+        stage_seconds: backend.stage_times(),
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(out.join("summary.json"), &json)
@@ -381,10 +381,8 @@ fn print_summary(s: &RunSummary) {
         "residual         {:.1} % of the fill mass",
         100.0 * s.flow.residual_fraction
     );
-    let stages: Vec<String> = s
-        .stage_seconds
-        .iter()
-        .map(|(n, v)| format!("{n} {v:.1} s"))
-        .collect();
-    println!("stages           {}", stages.join(", "));
+    println!(
+        "stages           {}",
+        s.stage_seconds.report(|t| format!("{t:.1} s"))
+    );
 }
