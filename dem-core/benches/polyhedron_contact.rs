@@ -6,13 +6,13 @@
 //! `cargo bench -p dem-core --bench polyhedron_contact -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use dem_core::geometry::WallElement;
-use dem_core::parry_bridge::{
+use dem_core::physics::geometry::WallElement;
+use dem_core::physics::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
+use dem_core::physics::polyhedron_contact::exact::{
     exact_distance, exact_polyhedron_polyhedron, exact_polyhedron_sphere, exact_polyhedron_wall,
     ExactShape,
 };
-use dem_core::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
-use dem_core::polyhedron_contact::{
+use dem_core::physics::polyhedron_contact::{
     polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose,
 };
 use dem_core::rng::SplitMix64;

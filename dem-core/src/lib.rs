@@ -1,31 +1,35 @@
 //! # dem-core
 //!
-//! The model of the DEM simulator, shared by every backend: the scene format
-//! ([`scene`]), its checked expansion ([`model::Model`]), materials and pair
-//! coefficients ([`material`]), the contact force law ([`contact_law`]), wall
-//! geometry ([`geometry`]), time integration ([`integrator`]) and the
-//! [`Backend`] trait. SI units throughout: m, kg, s, N.
+//! The model of the DEM simulator, shared by every backend. Read it in the
+//! order data flows (docs/ARCHITECTURE.md):
 //!
-//! Driving a simulation takes a dozen lines; see the crate docs of `dem-cpu`
-//! for a complete example.
+//! 1. [`scene`]: what a user writes: the RON scene format, the hopper
+//!    builder, particle packings, shape files.
+//! 2. [`model`]: the checked, expanded model that backends run
+//!    ([`Model::load`]): every particle listed, every wall in elements,
+//!    every check of the input, each failure a [`SceneError`] that names the
+//!    place and the fix.
+//! 3. [`physics`]: what every backend computes: materials, the contact force
+//!    law, wall geometry, integration, shapes, polyhedra and their contact
+//!    rule, the narrow-phase entry.
+//! 4. [`backend`]: the [`Backend`] trait every backend implements (step,
+//!    query, reset), its query types, stage timings, and what is shared by
+//!    the backends' step loops (restarts, the energy scale).
+//!
+//! [`tolerance`] derives what rounding a state to f32 may change in its
+//! forces (the tolerances of `dem-validate compare`). SI units throughout: m,
+//! kg, s, N. Driving a simulation takes a dozen lines; see the crate docs of
+//! `dem-cpu` for a complete example.
 
 pub mod backend;
-pub mod bed;
-pub mod contact_law;
+#[doc(hidden)]
+pub mod bench_bed;
 pub mod error;
-pub mod generate;
-pub mod geometry;
-pub mod hopper;
-pub mod integrator;
-pub mod material;
 pub mod model;
-pub mod parry_bridge;
-pub mod polyhedron;
-pub mod polyhedron_contact;
+pub mod physics;
 pub mod real;
 pub mod rng;
 pub mod scene;
-pub mod shape;
 
 pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
 pub use error::{Partner, RunError, SceneError};

@@ -1,16 +1,16 @@
-//! The fast polyhedron contact (`dem_core::polyhedron_contact`) against the
-//! exact reference built on parry3d (`dem_core::parry_bridge`), and its
+//! The fast polyhedron contact (`dem_core::physics::polyhedron_contact`) against the
+//! exact reference built on parry3d (`dem_core::physics::parry_bridge`), and its
 //! invariants over random and degenerate poses.
 //!
 //! Run with `--nocapture` to see the agreement statistics.
 
-use dem_core::geometry::WallElement;
-use dem_core::parry_bridge::{
+use dem_core::physics::geometry::WallElement;
+use dem_core::physics::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
+use dem_core::physics::polyhedron_contact::exact::{
     exact_distance, exact_polyhedron_polyhedron, exact_polyhedron_sphere, exact_polyhedron_wall,
     ExactShape,
 };
-use dem_core::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
-use dem_core::polyhedron_contact::{
+use dem_core::physics::polyhedron_contact::{
     polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Manifold, Pose, TIE_TOLERANCE,
 };
 use dem_core::rng::SplitMix64;
@@ -643,7 +643,7 @@ proptest! {
         let distance = if outside {
             (0..a.fast.faces.len()).map(|f| {
                 let ring: Vec<_> = a.fast.face_loop(f).iter().map(|&i| a.fast.vertices[i as usize]).collect();
-                let (q, _) = dem_core::geometry::closest_point_on_polygon(&c, &ring, &a.fast.faces[f].normal);
+                let (q, _) = dem_core::physics::geometry::closest_point_on_polygon(&c, &ring, &a.fast.faces[f].normal);
                 (q - c).norm()
             }).fold(f64::INFINITY, f64::min)
         } else { 0.0 };

@@ -1,11 +1,11 @@
 //! Particle-steps per second of the CPU backend on a settled bed of 2,000 and
-//! 20,000 spheres and of as many dodecahedra (dem_core::bed), 1 and 2
+//! 20,000 spheres and of as many dodecahedra (dem_core::bench_bed), 1 and 2
 //! threads. One criterion iteration is 10 steps; the throughput is reported
 //! per particle-step.
 //! Run: cargo bench -p dem-cpu --bench settled_bed [-- spheres | dodecahedra]
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use dem_core::bed::{bed_of, BedParticles, DT};
+use dem_core::bench_bed::{bed_of, BedParticles, DT};
 use dem_core::{Backend, Fields, Model, Start};
 use dem_cpu::{CpuBackend, CpuOptions};
 use std::time::Duration;

@@ -25,27 +25,32 @@
 //! assert!((z - 0.004).abs() < 1e-4, "the bead has come to rest on the floor: z = {z}");
 //! ```
 
+// The step's stages, in step order (docs/ARCHITECTURE.md); each file has the
+// stage's method on `CpuBackend` and what only that stage uses.
+mod checks;
 mod forces;
-mod neighbors;
-mod pairs;
+mod integrate;
+mod neighbours;
+mod pairs_once;
+mod sinks;
+mod walls;
+// The particle record and the scene's polyhedra in the backend's real type.
 mod particles;
 mod shapes;
-mod walls;
 
+use checks::Deepest;
 use dem_core::backend::{
     energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
     ENERGY_CHECK_EVERY,
 };
-use dem_core::error::{Partner, RunError, SceneError};
-use dem_core::integrator::{drift, free_rotation, half_kick, half_kick_spin};
+use dem_core::error::{RunError, SceneError};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
-use forces::{gather, Deepest, Laws, Scratch, Springs};
+use forces::{Laws, Springs};
 use nalgebra::Vector3;
-use neighbors::NeighborList;
-use pairs::PairBuffer;
+use neighbours::NeighbourList;
+use pairs_once::PairBuffer;
 use particles::Particle;
-use rayon::prelude::*;
 use shapes::Shapes;
 use std::time::Instant;
 use walls::Walls;
@@ -89,7 +94,7 @@ pub struct CpuBackend<R: Real = f64> {
     force: Vec<Vector3<R>>,
     torque: Vec<Vector3<R>>,
     springs: Option<Vec<Springs<R>>>,
-    lists: NeighborList<R>,
+    lists: NeighbourList<R>,
     /// Present in pair-once mode.
     pairs: Option<PairBuffer<R>>,
     steps: u64,
@@ -193,7 +198,7 @@ impl<R: Real> CpuBackend<R> {
             force: Vec::new(),
             torque: Vec::new(),
             springs: None,
-            lists: NeighborList::new(skin),
+            lists: NeighbourList::new(skin),
             pairs: (options.pairs_once.unwrap_or(model.has_polyhedra())
                 && !model.contact.tangential.has_history())
             .then(PairBuffer::default),
@@ -233,18 +238,6 @@ impl<R: Real> CpuBackend<R> {
             })
     }
 
-    fn mechanical_energy(&self) -> f64 {
-        // Sequential sum: the same bits for any thread count.
-        self.particles
-            .iter()
-            .map(|p| p.kinetic_energy(&self.shapes) + self.potential_energy(p))
-            .sum()
-    }
-
-    fn potential_energy(&self, p: &Particle<R>) -> f64 {
-        -(p.mass * self.laws.gravity.dot(&p.pos)).to_f64()
-    }
-
     fn set_particles(&mut self, particles: Vec<Particle<R>>, steps: u64) {
         let n = particles.len();
         self.particles = particles;
@@ -270,236 +263,6 @@ impl<R: Real> CpuBackend<R> {
             }),
         );
         self.energy_ceiling = self.mechanical_energy();
-    }
-
-    fn rebuild_lists(&mut self) {
-        self.pool
-            .install(|| self.lists.rebuild(&self.particles, &self.walls));
-        if let Some(pairs) = &mut self.pairs {
-            pairs.rebuild(&self.particles, &self.lists);
-        }
-    }
-
-    fn compute_forces(&mut self) {
-        if self.pairs.is_some() {
-            return self.compute_forces_pairs_once();
-        }
-        let time = self.time();
-        let (particles, lists, walls, laws, shapes) = (
-            &self.particles,
-            &self.lists,
-            &self.walls,
-            &self.laws,
-            &self.shapes,
-        );
-        let outputs = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
-        let run = |scratch: &mut Scratch<R>,
-                   i: usize,
-                   f: &mut Vector3<R>,
-                   t: &mut Vector3<R>,
-                   springs: Option<&mut Springs<R>>| {
-            let g = gather(
-                i, particles, lists, walls, laws, shapes, time, springs, scratch,
-            );
-            *f = g.force;
-            *t = g.torque;
-            (g.contacts as usize, g.deepest)
-        };
-        let combine = |a: (usize, Deepest), b: (usize, Deepest)| (a.0 + b.0, a.1.max(b.1));
-        let none = || (0usize, Deepest::NONE);
-        let (contacts, deepest) = self.pool.install(|| match &mut self.springs {
-            Some(springs) => outputs
-                .zip(springs.par_iter_mut())
-                .enumerate()
-                .map_init(Scratch::default, |scratch, (i, ((f, t), s))| {
-                    run(scratch, i, f, t, Some(s))
-                })
-                .reduce(none, combine),
-            None => outputs
-                .enumerate()
-                .map_init(Scratch::default, |scratch, (i, (f, t))| {
-                    run(scratch, i, f, t, None)
-                })
-                .reduce(none, combine),
-        });
-        self.contacts = contacts;
-        self.deepest = deepest;
-    }
-
-    /// The force stage in pair-once mode: every pair once, then each particle's sum.
-    fn compute_forces_pairs_once(&mut self) {
-        let time = self.time();
-        let pairs = self.pairs.as_mut().expect("pair-once mode");
-        let (particles, lists, walls, laws, shapes) = (
-            &self.particles,
-            &self.lists,
-            &self.walls,
-            &self.laws,
-            &self.shapes,
-        );
-        let (pair_contacts, pair_deepest) = self
-            .pool
-            .install(|| pairs.evaluate(particles, laws, shapes));
-        let pairs = &*pairs;
-        let (wall_contacts, wall_deepest) = self.pool.install(|| {
-            self.force
-                .par_iter_mut()
-                .zip(self.torque.par_iter_mut())
-                .enumerate()
-                .map_init(Scratch::default, |scratch, (i, (f, t))| {
-                    let g = pairs.sum(i, particles, lists, walls, laws, shapes, time, scratch);
-                    *f = g.force;
-                    *t = g.torque;
-                    (g.contacts as usize, g.deepest)
-                })
-                .reduce(|| (0, Deepest::NONE), |a, b| (a.0 + b.0, a.1.max(b.1)))
-        });
-        self.contacts = pair_contacts + wall_contacts;
-        self.deepest = pair_deepest.max(wall_deepest);
-    }
-
-    /// Half kicks, and report the first particle whose velocity is no longer finite.
-    fn half_kicks(&mut self) -> Option<u32> {
-        let half_dt = R::of(0.5 * self.model.time_step);
-        let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
-        self.pool.install(|| {
-            self.particles
-                .par_iter_mut()
-                .zip(force.par_iter().zip(torque.par_iter()))
-                .filter_map(|(p, (f, t))| {
-                    match p.anisotropic(shapes) {
-                        None => half_kick(
-                            &mut p.vel,
-                            &mut p.omega,
-                            f,
-                            t,
-                            R::one() / p.mass,
-                            R::one() / p.inertia,
-                            half_dt,
-                        ),
-                        Some(per_mass) => {
-                            p.vel += f * (half_dt / p.mass);
-                            let inv = per_mass.map(|i| R::one() / (i * p.mass));
-                            half_kick_spin(&mut p.omega, t, &p.orient, &inv, half_dt);
-                        }
-                    }
-                    let finite = p.vel.iter().chain(p.omega.iter()).all(|c| c.is_finite());
-                    (!finite).then_some(p.id)
-                })
-                .min()
-        })
-    }
-
-    fn non_finite(&self, id: u32) -> RunError {
-        RunError::non_finite(self.time(), self.steps, id, self.model.time_step)
-    }
-
-    /// Drift, and report the first particle whose state is no longer finite.
-    fn drifts(&mut self) -> Option<u32> {
-        let dt = R::of(self.model.time_step);
-        let shapes = &self.shapes;
-        self.pool.install(|| {
-            self.particles
-                .par_iter_mut()
-                .filter_map(|p| {
-                    match p.anisotropic(shapes) {
-                        None => drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt),
-                        Some(per_mass) => {
-                            p.pos += p.vel * dt;
-                            let inertia = per_mass * p.mass;
-                            free_rotation(&mut p.orient, &mut p.omega, &inertia, dt);
-                        }
-                    }
-                    let finite = p
-                        .pos
-                        .iter()
-                        .chain(p.vel.iter())
-                        .chain(p.omega.iter())
-                        .all(|c| c.is_finite());
-                    (!finite).then_some(p.id)
-                })
-                .min()
-        })
-    }
-
-    /// Removes the particles behind a sink; true if any went.
-    fn apply_sinks(&mut self) -> bool {
-        if self.model.sinks.is_empty() {
-            return false;
-        }
-        let sinks: Vec<(Vector3<R>, Vector3<R>)> = self
-            .model
-            .sinks
-            .iter()
-            .map(|s| (vec_of(s.point), vec_of(s.normal)))
-            .collect();
-        let behind = |p: &Particle<R>| sinks.iter().any(|(pt, n)| (p.pos - pt).dot(n) < R::zero());
-        if !self.pool.install(|| self.particles.par_iter().any(behind)) {
-            return false;
-        }
-        let time = self.time();
-        let mut keep = Vec::with_capacity(self.particles.len());
-        for p in &self.particles {
-            let gone = behind(p);
-            if gone {
-                self.discharges.push(Discharge {
-                    time,
-                    id: p.id,
-                    mass: p.mass.to_f64(),
-                });
-                self.energy_ceiling -= p.kinetic_energy(&self.shapes) + self.potential_energy(p);
-            }
-            keep.push(!gone);
-        }
-        let mut k = keep.iter();
-        self.particles.retain(|_| *k.next().unwrap());
-        // Forces are recomputed for the survivors before they are used again.
-        self.force.truncate(self.particles.len());
-        self.torque.truncate(self.particles.len());
-        if let Some(s) = &mut self.springs {
-            let mut k = keep.iter();
-            s.retain(|_| *k.next().unwrap());
-        }
-        true
-    }
-
-    fn check_overlap(&self) -> Result<(), RunError> {
-        let d = self.deepest;
-        if d.ratio <= self.model.limits.max_overlap {
-            return Ok(());
-        }
-        let partner = match d.b {
-            Some(b) => Partner::Particle(b),
-            None => Partner::Wall(
-                self.model.walls[self.walls.wall_of[d.element as usize] as usize]
-                    .name
-                    .clone(),
-            ),
-        };
-        Err(RunError::overlap(
-            self.time(),
-            self.steps,
-            d.a,
-            &partner,
-            d.ratio,
-            self.model.limits.max_overlap,
-            self.model.time_step,
-        ))
-    }
-
-    fn check_energy(&self) -> Result<(), RunError> {
-        let e = self.mechanical_energy();
-        let rise = e - self.energy_ceiling;
-        if rise.is_finite() && rise <= self.model.limits.max_energy_growth * self.energy_scale {
-            return Ok(());
-        }
-        Err(RunError::energy_growth(
-            self.time(),
-            self.steps,
-            rise,
-            self.energy_scale,
-            self.model.time_step,
-        ))
     }
 
     /// One velocity-Verlet step: the step loop, stage by stage.

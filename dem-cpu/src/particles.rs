@@ -2,8 +2,8 @@
 //! backend's real type.
 
 use crate::shapes::{Shapes, SPHERE};
-use dem_core::contact_law::Body;
 use dem_core::model::ParticleInit;
+use dem_core::physics::contact_law::Body;
 use dem_core::real::{vec_of, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 

@@ -1,11 +1,18 @@
-//! The scene's walls as elements in the backend's real type, and the rule
-//! that turns a particle's touches of one mesh into contacts: a sphere
-//! resting where two triangles meet touches both along their shared edge,
-//! but must feel one contact (docs/PHYSICS.md, "Walls").
+//! Walls, part of the force stage: the scene's walls as elements in the
+//! backend's real type, the rule that turns a particle's touches of one mesh
+//! into contacts (a sphere resting where two triangles meet touches both
+//! along their shared edge, but must feel one contact; a polyhedron face
+//! across two coplanar elements is one contact: docs/PHYSICS.md, "Walls"),
+//! and the sum of a particle's wall forces after its particle contacts.
 
-use dem_core::contact_law::ContactGeometry;
-use dem_core::geometry::{point_on_polygon, Region, WallElement};
+use crate::checks::Deepest;
+use crate::forces::{Gathered, Laws, Scratch, SpringSwap, WALL_KEY};
+use crate::particles::Particle;
+use crate::shapes::Shapes;
 use dem_core::model::ModelWall;
+use dem_core::physics::contact_law::{contact_force, ContactGeometry};
+use dem_core::physics::geometry::{point_on_polygon, Region, WallElement};
+use dem_core::physics::narrow_phase::wall_contact;
 use dem_core::real::{vec_of, Real};
 use nalgebra::Vector3;
 
@@ -140,4 +147,100 @@ fn convert<R: Real>(e: &WallElement<f64>) -> WallElement<R> {
             normal: vec_of((*normal).into()),
         },
     }
+}
+
+/// Adds particle `me`'s wall contacts to `sum`, one by one after its particle
+/// contacts (the gather and the pair-once sum both call this, so the two add
+/// the same numbers in the same order).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn add_walls<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    near: &[u32],
+    walls: &Walls<R>,
+    laws: &Laws<R>,
+    shapes: &Shapes<R>,
+    time: f64,
+    mut swap: Option<&mut SpringSwap<R>>,
+    scratch: &mut Scratch<R>,
+) {
+    if !me.is_sphere() {
+        return add_polyhedron_walls(sum, me, near, walls, laws, shapes, time, swap, scratch);
+    }
+    let touches = &mut scratch.touches;
+    walls.contacts(&me.pos, me.radius, near, time, touches);
+    for t in touches.iter() {
+        add_wall_contact(sum, me, t.element, &t.geo, laws, swap.as_deref_mut());
+    }
+}
+
+/// A polyhedron's wall contacts. A face lying across two coplanar elements
+/// (two triangles of a mesh, or a floor and the gate beside it) touches both
+/// with the same normal: the two pieces are one contact, merged (deepest
+/// overlap, depth-weighted point over all the pieces' points), so the
+/// particle does not feel its weight twice (docs/PHYSICS.md, "Polyhedra").
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn add_polyhedron_walls<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    near: &[u32],
+    walls: &Walls<R>,
+    laws: &Laws<R>,
+    shapes: &Shapes<R>,
+    time: f64,
+    mut swap: Option<&mut SpringSwap<R>>,
+    scratch: &mut Scratch<R>,
+) {
+    let merged = &mut scratch.manifolds;
+    merged.clear();
+    // Normals closer than this (about 0.08 degrees) are the same plane.
+    let parallel = R::one() - R::of(1e-6);
+    for &e in near {
+        if !walls.present(walls.wall_of[e as usize] as usize, time) {
+            continue;
+        }
+        let Some(m) = wall_contact(
+            shapes.solid(me),
+            (&me.pos, &me.orient),
+            &walls.elements[e as usize],
+        ) else {
+            continue;
+        };
+        match merged
+            .iter_mut()
+            .find(|(_, k)| k.normal.dot(&m.normal) > parallel)
+        {
+            Some((_, k)) => k.merge(&m),
+            None => merged.push((e, m)),
+        }
+    }
+    for (e, m) in merged.iter() {
+        add_wall_contact(sum, me, *e, &m.geometry(), laws, swap.as_deref_mut());
+    }
+}
+
+/// Adds one wall contact of particle `me` with element `element` to `sum`.
+#[inline(always)]
+fn add_wall_contact<R: Real>(
+    sum: &mut Gathered<R>,
+    me: &Particle<R>,
+    element: u32,
+    geo: &ContactGeometry<R>,
+    laws: &Laws<R>,
+    swap: Option<&mut SpringSwap<R>>,
+) {
+    let law = laws.resolve(laws.wall(me.material), me.mass);
+    let spring = swap.map(|w| w.slot(WALL_KEY | element as u64));
+    let f = contact_force(geo, &me.body(), None, me.mass, &law, spring);
+    sum.force += f.force_on_a;
+    sum.torque += f.torque_on_a;
+    sum.contacts += 1;
+    sum.deepest = sum.deepest.max(Deepest {
+        ratio: (geo.overlap / me.radius).to_f64(),
+        a: me.id,
+        b: None,
+        element,
+    });
 }

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use dem_core::contact_law::TangentialModel;
+use dem_core::physics::contact_law::TangentialModel;
 use dem_core::scene::{ParticleSource, Region, Shape, Wall, WallShape};
 use dem_core::{Backend, Fields};
 use dem_cpu::{CpuBackend, CpuOptions};

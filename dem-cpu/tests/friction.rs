@@ -8,7 +8,7 @@
 
 mod common;
 use common::*;
-use dem_core::contact_law::TangentialModel;
+use dem_core::physics::contact_law::TangentialModel;
 use dem_core::Backend;
 
 const G: f64 = 9.81;

@@ -9,7 +9,7 @@
 
 mod common;
 use common::*;
-use dem_core::contact_law::TangentialModel;
+use dem_core::physics::contact_law::TangentialModel;
 use dem_core::scene::{ParticleSource, PlatonicSolid, PolyhedronContact, Shape};
 use dem_core::Backend;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -240,7 +240,7 @@ fn head_on(solid: PlatonicSolid, r: f64, rule: PolyhedronContact) -> (dem_core::
     let (e, v0, dt) = (0.5, 0.5, 2e-7);
     let mut s = Setup::new(dt, material(e, 0.3));
     s.polyhedra = rule;
-    let shape = dem_core::shape::ParticleShape::from_scene(
+    let shape = dem_core::model::shapes::resolve(
         &Shape::Platonic {
             solid,
             size: dem_core::scene::PolyhedronSize::Circumradius(r),

@@ -1,4 +1,4 @@
-//! Particle-steps per second of the GPU backend on the bed of dem_core::bed
+//! Particle-steps per second of the GPU backend on the bed of dem_core::bench_bed
 //! (2,000 and 20,000 spheres, 2,000 dodecahedra), settled on the CPU in f64
 //! (the same states as dem-cpu's settled_bed bench) and timed on whatever
 //! adapter `Gpu::new` picks. One iteration is 10 steps (one submission and
@@ -6,7 +6,7 @@
 //! Run: cargo bench -p dem-gpu --bench gpu_bed
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use dem_core::bed::{bed_of, BedParticles, DT};
+use dem_core::bench_bed::{bed_of, BedParticles, DT};
 use dem_core::{Backend, Fields, Model, Start};
 use dem_cpu::{CpuBackend, CpuOptions};
 use dem_gpu::device::Gpu;

@@ -14,11 +14,11 @@ use dem_core::backend::{
     energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
     ENERGY_CHECK_EVERY,
 };
-use dem_core::contact_law::TangentialModel;
 use dem_core::error::{Partner, RunError, SceneError};
-use dem_core::geometry::WallElement;
-use dem_core::material::PairStiffness;
 use dem_core::model::{Model, ParticleInit};
+use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::geometry::WallElement;
+use dem_core::physics::material::PairStiffness;
 use std::time::{Duration, Instant};
 
 /// Most steps encoded into one submission (the host reads the status after each).
@@ -858,7 +858,7 @@ fn wall_elements(model: &Model) -> (Vec<Wall>, Vec<[f32; 4]>) {
 fn pair_laws(model: &Model) -> Vec<PairLaw> {
     let table = &model.materials;
     let rolling = model.contact.rolling_resistance;
-    let law = |c: &dem_core::material::PairCoefficients| {
+    let law = |c: &dem_core::physics::material::PairCoefficients| {
         let (fixed, per_mass) = match c.stiffness {
             PairStiffness::Fixed(k) => (k, 0.0),
             PairStiffness::PerEffectiveMass(f) => (0.0, f),

@@ -15,9 +15,9 @@
 //! to zero on load). Offsets into `poly_data` live in the header as `u32`.
 
 use bytemuck::{Pod, Zeroable};
-use dem_core::polyhedron::ConvexPolyhedron;
-use dem_core::polyhedron_contact::{fits, MAX_FACE_VERTICES, MAX_VERTICES};
-use dem_core::shape::ParticleShape;
+use dem_core::physics::polyhedron::ConvexPolyhedron;
+use dem_core::physics::polyhedron_contact::{fits, MAX_FACE_VERTICES, MAX_VERTICES};
+use dem_core::physics::shape::ParticleShape;
 use dem_core::SceneError;
 use std::sync::Arc;
 
@@ -54,7 +54,7 @@ impl PolyTable {
     /// too large for the shader's fixed buffers.
     pub fn new(shapes: &[ParticleShape]) -> Result<PolyTable, SceneError> {
         let mut table = PolyTable::default();
-        let mut stored: Vec<*const dem_core::polyhedron::PolyhedronShape> = Vec::new();
+        let mut stored: Vec<*const dem_core::physics::polyhedron::PolyhedronShape> = Vec::new();
         for (k, shape) in shapes.iter().enumerate() {
             let ParticleShape::Polyhedron(poly) = shape else {
                 table.index_of_shape.push(u32::MAX);
@@ -153,7 +153,7 @@ impl PolyTable {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dem_core::polyhedron::{PlatonicSolid, PolyhedronShape};
+    use dem_core::physics::polyhedron::{PlatonicSolid, PolyhedronShape};
     use nalgebra::Vector3;
     use std::mem::size_of;
 

@@ -1,6 +1,6 @@
 //! Shader-level tests of `shaders/polyhedron_contact.wgsl`: for many random
 //! poses, the WGSL contact rule against the Rust rule
-//! (`dem_core::polyhedron_contact`) run in `f32` on the same `f32` inputs.
+//! (`dem_core::physics::polyhedron_contact`) run in `f32` on the same `f32` inputs.
 //!
 //! All cases of all tests run once, in three kernels (polyhedra; spheres and
 //! planes; polygons), each compiled once and on its own thread (lavapipe
@@ -56,11 +56,11 @@
 //! The figures each test measured are printed (`--nocapture`) and quoted in
 //! docs/PHYSICS.md section 13, "On the GPU (WGSL)".
 
-use dem_core::geometry::{polygon_normal, WallElement};
-use dem_core::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
-use dem_core::polyhedron_contact::{self as pc, Manifold, Pose};
+use dem_core::physics::geometry::{polygon_normal, WallElement};
+use dem_core::physics::polyhedron::{ConvexPolyhedron, PlatonicSolid, PolyhedronShape};
+use dem_core::physics::polyhedron_contact::{self as pc, Manifold, Pose};
+use dem_core::physics::shape::ParticleShape;
 use dem_core::rng::SplitMix64;
-use dem_core::shape::ParticleShape;
 use dem_gpu::device::{compose, Gpu};
 use dem_gpu::poly_table::PolyTable;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -805,7 +805,7 @@ fn conditioning(l: f64, overlap: f64) -> f64 {
 
 /// The shader's manifold_geometry output, checked against Manifold::geometry
 /// of its own manifold.
-fn check_geometry(r: &GpuResult, h: &dem_core::contact_law::ContactGeometry<f32>) -> bool {
+fn check_geometry(r: &GpuResult, h: &dem_core::physics::contact_law::ContactGeometry<f32>) -> bool {
     let v = |a: &[f32; 4]| Vector3::new(a[0], a[1], a[2]);
     let same_point = (v(&r.g_point_area) - h.point).norm() <= 1e-6 * h.point.norm().max(1.0);
     same_point

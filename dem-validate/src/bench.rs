@@ -6,7 +6,7 @@
 
 use crate::{Failure, Precision};
 use clap::Args;
-use dem_core::bed::{bed_of, BedParticles, DT};
+use dem_core::bench_bed::{bed_of, BedParticles, DT};
 use dem_core::scene::{PolyhedronContact, Scene};
 use dem_core::{Backend, Fields, Model, Real, Start};
 use dem_cpu::{CpuBackend, CpuOptions, DEFAULT_SKIN};

@@ -17,13 +17,13 @@
 use crate::discharge::{figures, FlowFigures};
 use crate::{backends, default_out, io_failure, BackendChoice, Failure};
 use clap::{Args, ValueEnum};
-use dem_core::material::{damping_coefficient, MaterialTable, Stiffness};
 use dem_core::model::ParticleInit;
-use dem_core::polyhedron_contact::{
+use dem_core::physics::material::{damping_coefficient, MaterialTable, Stiffness};
+use dem_core::physics::polyhedron_contact::{
     polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose,
 };
+use dem_core::physics::shape::ParticleShape;
 use dem_core::scene::{ParticleSource, Scene};
-use dem_core::shape::ParticleShape;
 use dem_core::{Backend, Discharge, Fields, Model, SceneError, Start, State, Summary};
 use dem_cpu::{CpuBackend, CpuOptions};
 use serde::Serialize;
@@ -38,7 +38,7 @@ trait FirstOf {
 impl<A, B> FirstOf for (A, B) {
     type T = A;
 }
-type V3 = <dem_core::generate::Placed as FirstOf>::T;
+type V3 = <dem_core::scene::generate::Placed as FirstOf>::T;
 
 fn v3(a: [f64; 3]) -> V3 {
     dem_core::real::vec_of::<f64>(a)
@@ -456,7 +456,11 @@ fn pair_overlap(model: &Model, a: &Dyn, b: &Dyn) -> Option<f64> {
     .filter(|o| *o > 0.0)
 }
 
-fn wall_overlap(model: &Model, a: &Dyn, e: &dem_core::geometry::WallElement<f64>) -> Option<f64> {
+fn wall_overlap(
+    model: &Model,
+    a: &Dyn,
+    e: &dem_core::physics::geometry::WallElement<f64>,
+) -> Option<f64> {
     match model.shape_of(a.init) {
         ParticleShape::Sphere { radius } => e.contact(&a.pos, *radius).map(|(g, _)| g.overlap),
         ParticleShape::Polyhedron(p) => {
@@ -522,8 +526,8 @@ fn contact_bound(
     // velocity error times m_eff / dt (stick-slip) or (K_t dt + C_t) (a spring
     // that starts at zero after a reset); the whole force turns with the normal.
     let g_t = match model.contact.tangential {
-        dem_core::contact_law::TangentialModel::StickSlip => m_eff / dt,
-        dem_core::contact_law::TangentialModel::CundallStrack {
+        dem_core::physics::contact_law::TangentialModel::StickSlip => m_eff / dt,
+        dem_core::physics::contact_law::TangentialModel::CundallStrack {
             stiffness_ratio,
             damping_ratio,
         } => stiffness_ratio * k * dt + damping_ratio * cn,

@@ -1,8 +1,8 @@
 //! Small scenes built in code for the analytical tests.
 #![allow(dead_code)]
 
-use dem_core::contact_law::TangentialModel;
-use dem_core::material::{Material, Stiffness};
+use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
     ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
     Scene, Shape, Wall, WallShape,
@@ -146,7 +146,7 @@ pub struct Impact {
 
 impl Impact {
     pub fn new(k: f64, m_eff: f64, e: f64) -> Self {
-        let zeta = dem_core::material::damping_ratio(e);
+        let zeta = dem_core::physics::material::damping_ratio(e);
         let w0 = (k / m_eff).sqrt();
         Self {
             w0,

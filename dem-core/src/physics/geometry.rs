@@ -2,7 +2,7 @@
 //! (the elements of a triangle mesh). Generic over the real type so the f32
 //! path computes what the GPU will.
 
-use crate::contact_law::ContactGeometry;
+use crate::physics::contact_law::ContactGeometry;
 use crate::real::Real;
 use nalgebra::Vector3;
 

@@ -7,6 +7,7 @@
 
 use crate::particles::Particle;
 use crate::walls::Walls;
+use crate::CpuBackend;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -58,7 +59,7 @@ impl Rows {
 
 /// The Verlet lists and what is needed to know when to rebuild them.
 #[derive(Clone, Debug)]
-pub struct NeighborList<R: Real> {
+pub struct NeighbourList<R: Real> {
     pub skin: R,
     pub particles: Rows,
     pub walls: Rows,
@@ -67,7 +68,7 @@ pub struct NeighborList<R: Real> {
     pub builds: u64,
 }
 
-impl<R: Real> NeighborList<R> {
+impl<R: Real> NeighbourList<R> {
     pub fn new(skin: R) -> Self {
         Self {
             skin,
@@ -257,5 +258,15 @@ impl<R: Real> Grid<R> {
             }
         }
         n
+    }
+}
+
+impl<R: Real> CpuBackend<R> {
+    pub(crate) fn rebuild_lists(&mut self) {
+        self.pool
+            .install(|| self.lists.rebuild(&self.particles, &self.walls));
+        if let Some(pairs) = &mut self.pairs {
+            pairs.rebuild(&self.particles, &self.lists);
+        }
     }
 }

@@ -1,7 +1,7 @@
 //! Generated particle packings: a jittered lattice filled from the bottom
 //! up, and random sequential addition. Both skip places that touch a wall.
 
-use crate::geometry::WallElement;
+use crate::physics::geometry::WallElement;
 use crate::rng::SplitMix64;
 use crate::scene::Region;
 use nalgebra::Vector3;

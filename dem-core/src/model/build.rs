@@ -1,157 +1,20 @@
-//! The checked, expanded model that backends run: every particle listed,
-//! every wall broken into elements, every pair's coefficients known.
-//! `Model::load` reads a scene file; every problem it finds is a
-//! `SceneError` that names the place and the fix.
+//! The expansion of a scene into the model: materials into pair tables,
+//! walls into elements, particle sources (lists, lattices, random packings,
+//! the hopper fill) into particles with their shapes, masses and inertias.
 
-use crate::contact_law::TangentialModel;
+use super::checks::*;
+use super::shapes::ShapeTable;
+use super::*;
 use crate::error::SceneError;
-use crate::generate;
-use crate::geometry::{polygon_normal, WallElement};
-use crate::material::{contact_time, MaterialTable, PairStiffness, Stiffness};
-use crate::polyhedron_contact::{polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose};
-use crate::scene::{
-    ContactModel, Limits, Output, ParticleSource, PolyhedronContact, Scene, Sink, Vec3, WallShape,
-};
-use crate::shape::{ParticleShape, ShapeTable};
+use crate::physics::contact_law::TangentialModel;
+use crate::physics::geometry::WallElement;
+use crate::physics::material::{MaterialTable, Stiffness};
+use crate::scene::generate;
+use crate::scene::{ParticleSource, Scene, Sink, Vec3, WallShape};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
-/// One particle at the start of a run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParticleInit {
-    pub id: u32,
-    /// Index into `Model::shapes`.
-    pub shape: u32,
-    pub material: usize,
-    pub mass: f64,
-    /// Principal moments of inertia about the centroid, kg m^2 (body frame).
-    pub inertia: Vector3<f64>,
-    /// Bounding radius of the shape, m.
-    pub radius: f64,
-    pub position: Vector3<f64>,
-    pub velocity: Vector3<f64>,
-    pub angular_velocity: Vector3<f64>,
-    pub orientation: UnitQuaternion<f64>,
-}
-
-/// A wall as elements the contact code can test.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ModelWall {
-    pub name: String,
-    pub elements: Vec<WallElement<f64>>,
-    pub removed_at: Option<f64>,
-}
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Model {
-    pub name: String,
-    /// The file the scene came from (for messages).
-    pub source: String,
-    pub gravity: Vector3<f64>,
-    pub time_step: f64,
-    pub end_time: f64,
-    pub output: Output,
-    pub materials: MaterialTable,
-    pub contact: ContactModel,
-    /// The distinct particle shapes; particles refer to them by index.
-    pub shapes: Vec<ParticleShape>,
-    pub particles: Vec<ParticleInit>,
-    pub walls: Vec<ModelWall>,
-    pub sinks: Vec<Sink>,
-    pub limits: Limits,
-    /// When the hopper's gate opens, if there is one.
-    pub gate_open_time: Option<f64>,
-}
-
-/// Fewest time steps per binary contact accepted: below this the explicit
-/// scheme misses the restitution badly (docs/PHYSICS.md, "Time step").
-pub const MIN_STEPS_PER_CONTACT: f64 = 5.0;
-
-impl Model {
-    /// Reads and checks a scene file.
-    pub fn load(path: &Path) -> Result<Model, SceneError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            SceneError::new(
-                "the file",
-                format!("cannot be read: {e}"),
-                "check the path and permissions",
-            )
-            .in_file(&file)
-        })?;
-        Self::parse(&text, &file)
-    }
-
-    /// Parses and checks scene text; `file` names it in messages.
-    pub fn parse(text: &str, file: &str) -> Result<Model, SceneError> {
-        let scene = Scene::from_ron(text, file)?;
-        Self::from_scene(&scene, file)
-    }
-
-    pub fn from_scene(scene: &Scene, file: &str) -> Result<Model, SceneError> {
-        build(scene, file).map_err(|e| e.in_file(file))
-    }
-
-    /// Everything but the particle list: what a backend keeps (the particles
-    /// live in the backend's own layout, and a million of them in both forms
-    /// would double the memory).
-    pub fn without_particles(&self) -> Model {
-        Model {
-            name: self.name.clone(),
-            source: self.source.clone(),
-            gravity: self.gravity,
-            time_step: self.time_step,
-            end_time: self.end_time,
-            output: self.output.clone(),
-            materials: self.materials.clone(),
-            contact: self.contact.clone(),
-            shapes: self.shapes.clone(),
-            particles: Vec::new(),
-            walls: self.walls.clone(),
-            sinks: self.sinks.clone(),
-            limits: self.limits.clone(),
-            gate_open_time: self.gate_open_time,
-        }
-    }
-
-    /// Total mass of all particles, kg.
-    pub fn total_mass(&self) -> f64 {
-        self.particles.iter().map(|p| p.mass).sum()
-    }
-
-    /// Largest bounding radius of any particle, m.
-    pub fn max_radius(&self) -> f64 {
-        self.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
-    }
-
-    /// The shape of particle `p`.
-    pub fn shape_of(&self, p: &ParticleInit) -> &ParticleShape {
-        &self.shapes[p.shape as usize]
-    }
-
-    /// Whether any particle is a polyhedron.
-    pub fn has_polyhedra(&self) -> bool {
-        self.shapes.iter().any(|s| s.polyhedron().is_some())
-    }
-}
-
-fn finite3(v: &Vec3) -> bool {
-    v.iter().all(|c| c.is_finite())
-}
-
-fn positive(place: &str, v: f64, what: &str) -> Result<(), SceneError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(SceneError::new(
-            place,
-            format!("{v} must be positive"),
-            what,
-        ))
-    }
-}
-
-fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
+pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     positive(
         "time_step",
         scene.time_step,
@@ -368,7 +231,7 @@ fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     })
 }
 
-fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneError> {
+pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneError> {
     let name = if w.name.is_empty() {
         place.to_string()
     } else {
@@ -447,46 +310,11 @@ fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneErr
     })
 }
 
-/// A polygon must be finite, planar and convex, with at least 3 vertices.
-fn check_polygon(place: &str, vs: &[Vector3<f64>]) -> Result<(), SceneError> {
-    if vs.len() < 3 || vs.iter().any(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(SceneError::new(
-            place,
-            "a polygon needs at least 3 finite vertices",
-            "list the corners in order",
-        ));
-    }
-    let n = polygon_normal(vs).ok_or_else(|| {
-        SceneError::new(
-            place,
-            "the vertices span no area (they lie on a line or coincide)",
-            "give corners that enclose an area",
-        )
-    })?;
-    let scale = vs.iter().map(|v| (v - vs[0]).norm()).fold(0.0, f64::max);
-    for (k, v) in vs.iter().enumerate() {
-        if ((v - vs[0]).dot(&n)).abs() > 1e-9 * scale.max(1.0) {
-            return Err(SceneError::new(
-                format!("{place}[{k}]"),
-                "is off the plane of the other vertices",
-                "a polygon wall must be flat: split it into triangles (a Mesh) if it is not",
-            ));
-        }
-    }
-    for i in 0..vs.len() {
-        let (a, b, c) = (vs[i], vs[(i + 1) % vs.len()], vs[(i + 2) % vs.len()]);
-        if (b - a).cross(&(c - b)).dot(&n) < -1e-12 * scale * scale {
-            return Err(SceneError::new(
-                format!("{place}[{}]", (i + 1) % vs.len()),
-                "the polygon is not convex here",
-                "list the corners of a convex polygon in order, or use a Mesh",
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn material_index(place: &str, name: &str, materials: &MaterialTable) -> Result<usize, SceneError> {
+pub(super) fn material_index(
+    place: &str,
+    name: &str,
+    materials: &MaterialTable,
+) -> Result<usize, SceneError> {
     materials.index_of(name).ok_or_else(|| {
         let known: Vec<&str> = materials
             .materials
@@ -502,7 +330,7 @@ fn material_index(place: &str, name: &str, materials: &MaterialTable) -> Result<
 }
 
 #[allow(clippy::too_many_arguments)]
-fn add_particles(
+pub(super) fn add_particles(
     place: &str,
     source: &ParticleSource,
     materials: &MaterialTable,
@@ -659,231 +487,6 @@ fn add_particles(
             for (p, v) in placed {
                 push(m, p, v, Vector3::zeros(), random_turn());
             }
-        }
-    }
-    Ok(())
-}
-
-fn check_region(place: &str, region: &crate::scene::Region) -> Result<(), SceneError> {
-    if !finite3(&region.min)
-        || !finite3(&region.max)
-        || (0..3).any(|k| region.max[k] <= region.min[k])
-    {
-        return Err(SceneError::new(
-            format!("{place}.region"),
-            "min must be below max on every axis",
-            "e.g. Region(min: (0, 0, 0), max: (0.1, 0.1, 0.2))",
-        ));
-    }
-    Ok(())
-}
-
-/// Overlap accepted at the start, as a fraction of the radius: resting
-/// contacts (a bed saved settled) are fine, anything larger is a mistake.
-pub const START_OVERLAP_TOLERANCE: f64 = 1e-3;
-
-/// Particles must start apart and inside the walls.
-fn check_no_overlaps(
-    particles: &[ParticleInit],
-    shapes: &[ParticleShape],
-    walls: &[ModelWall],
-) -> Result<(), SceneError> {
-    let rmax = particles.iter().map(|p| p.radius).fold(0.0, f64::max);
-    if particles.is_empty() {
-        return Ok(());
-    }
-    // Cells of the largest diameter, as (cell key, index) sorted by key: 16 bytes a
-    // particle, so that checking a million particles costs little memory.
-    let cell = 2.0 * rmax;
-    let key = |p: &Vector3<f64>, d: [i64; 3]| -> u64 {
-        let c = [p.x, p.y, p.z].map(|x| (x / cell).floor() as i64);
-        // 21 bits per axis (wrapping): a collision only adds candidates, never misses one.
-        let k = |a: usize| ((c[a] + d[a]) as u64) & 0x1F_FFFF;
-        (k(0) << 42) | (k(1) << 21) | k(2)
-    };
-    let mut cells: Vec<(u64, u32)> = particles
-        .iter()
-        .enumerate()
-        .map(|(i, p)| (key(&p.position, [0; 3]), i as u32))
-        .collect();
-    cells.sort_unstable();
-    for (i, p) in particles.iter().enumerate() {
-        for d in 0..27i64 {
-            let k = key(&p.position, [d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1]);
-            let from = cells.partition_point(|c| c.0 < k);
-            for &(ck, j) in &cells[from..] {
-                if ck != k {
-                    break;
-                }
-                let j = j as usize;
-                if j <= i {
-                    continue;
-                }
-                let q = &particles[j];
-                if (p.position - q.position).norm() >= p.radius + q.radius {
-                    continue;
-                }
-                let overlap = start_overlap(p, q, shapes);
-                let tolerance = START_OVERLAP_TOLERANCE * p.radius.min(q.radius);
-                if overlap > tolerance {
-                    return Err(SceneError::new(
-                        format!(
-                            "particles {i} and {j} (in the order listed, generated ones included)"
-                        ),
-                        format!(
-                            "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
-                            overlap, p.position.x, p.position.y, p.position.z
-                        ),
-                        "move them apart: particles must not touch at the start",
-                    ));
-                }
-            }
-        }
-    }
-    drop(cells);
-    for (i, p) in particles.iter().enumerate() {
-        let shape = &shapes[p.shape as usize];
-        let tolerance = START_OVERLAP_TOLERANCE * p.radius;
-        for w in walls.iter().filter(|w| w.removed_at != Some(0.0)) {
-            for e in &w.elements {
-                let d = e.distance(&p.position);
-                if d < 0.0 || (d < p.radius && wall_overlap(p, shape, e) > tolerance) {
-                    let what = if d < 0.0 {
-                        "starts outside"
-                    } else {
-                        "starts overlapping"
-                    };
-                    return Err(SceneError::new(
-                        format!("particle {i} (in the order listed, generated ones included)"),
-                        format!(
-                            "{what} wall {} at ({:.4}, {:.4}, {:.4})",
-                            w.name, p.position.x, p.position.y, p.position.z
-                        ),
-                        "move the particle inside the walls, clear of them by its radius",
-                    ));
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The separating-axis rule works in fixed-size buffers (as the GPU shader will).
-fn check_shape_capacity(
-    shapes: &[ParticleShape],
-    contact: &ContactModel,
-) -> Result<(), SceneError> {
-    if contact.polyhedra != PolyhedronContact::SeparatingAxis {
-        return Ok(());
-    }
-    for (k, s) in shapes.iter().enumerate() {
-        if let Some(p) = s.polyhedron() {
-            if !crate::polyhedron_contact::fits(&p.geometry) {
-                return Err(SceneError::new(
-                    format!("particle shape {k} (in the order the sources first use them)"),
-                    format!(
-                        "has {} corners (or a face of more than {} corners): the separating-axis rule takes at most {}",
-                        p.geometry.vertices.len(),
-                        crate::polyhedron_contact::MAX_FACE_VERTICES,
-                        crate::polyhedron_contact::MAX_VERTICES
-                    ),
-                    "simplify the shape, or set contact: (polyhedra: Exact)",
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// How deep two particles overlap at the start (0 if apart), by the fast
-/// contact rule of docs/PHYSICS.md.
-fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[ParticleShape]) -> f64 {
-    let pose = |x: &ParticleInit| Pose::new(x.position, &x.orientation);
-    let depth = match (&shapes[p.shape as usize], &shapes[q.shape as usize]) {
-        (ParticleShape::Sphere { radius: a }, ParticleShape::Sphere { radius: b }) => {
-            return (a + b - (p.position - q.position).norm()).max(0.0)
-        }
-        (ParticleShape::Polyhedron(a), ParticleShape::Polyhedron(b)) => {
-            polyhedron_polyhedron(&a.geometry, &pose(p), &b.geometry, &pose(q))
-        }
-        (ParticleShape::Polyhedron(a), ParticleShape::Sphere { radius }) => {
-            polyhedron_sphere(&a.geometry, &pose(p), &q.position, *radius)
-        }
-        (ParticleShape::Sphere { radius }, ParticleShape::Polyhedron(b)) => {
-            polyhedron_sphere(&b.geometry, &pose(q), &p.position, *radius)
-        }
-    };
-    depth.map_or(0.0, |m| m.overlap)
-}
-
-/// How deep a particle overlaps a wall element at the start (0 if apart).
-fn wall_overlap(p: &ParticleInit, shape: &ParticleShape, e: &WallElement<f64>) -> f64 {
-    match shape {
-        ParticleShape::Sphere { radius } => (radius - e.distance(&p.position)).max(0.0),
-        ParticleShape::Polyhedron(poly) => {
-            polyhedron_wall(&poly.geometry, &Pose::new(p.position, &p.orientation), e)
-                .map_or(0.0, |m| m.overlap)
-        }
-    }
-}
-
-/// The step must resolve the shortest binary contact of the scene.
-fn check_time_step(
-    dt: f64,
-    materials: &MaterialTable,
-    particles: &[ParticleInit],
-    _contact: &ContactModel,
-) -> Result<(), SceneError> {
-    let lightest: Vec<Option<f64>> = (0..materials.len())
-        .map(|m| {
-            particles
-                .iter()
-                .filter(|p| p.material == m)
-                .map(|p| p.mass)
-                .reduce(f64::min)
-        })
-        .collect();
-    let mut worst: Option<(f64, String)> = None;
-    let mut consider = |tc: f64, what: String| {
-        if worst.as_ref().is_none_or(|(t, _)| tc < *t) {
-            worst = Some((tc, what));
-        }
-    };
-    for a in 0..materials.len() {
-        let Some(ma) = lightest[a] else { continue };
-        let e = materials.materials[a].restitution;
-        let wall = materials.wall(a);
-        consider(
-            contact_time(wall.normal_stiffness(ma), ma, e),
-            format!("'{}' on a wall", materials.materials[a].name),
-        );
-        for (b, mb) in lightest.iter().enumerate().skip(a) {
-            let Some(mb) = *mb else { continue };
-            let pair = materials.pair(a, b);
-            let m_eff = ma * mb / (ma + mb);
-            let e_pair = 0.5 * (e + materials.materials[b].restitution);
-            let tc = match pair.stiffness {
-                PairStiffness::Fixed(k) => contact_time(k, m_eff, e_pair),
-                PairStiffness::PerEffectiveMass(_) => {
-                    contact_time(pair.normal_stiffness(m_eff), m_eff, e_pair)
-                }
-            };
-            consider(
-                tc,
-                format!(
-                    "'{}' on '{}'",
-                    materials.materials[a].name, materials.materials[b].name
-                ),
-            );
-        }
-    }
-    if let Some((tc, what)) = worst {
-        if dt * MIN_STEPS_PER_CONTACT > tc {
-            return Err(SceneError::new(
-                "time_step",
-                format!("{dt:e} s resolves the contact of {what} (t_c = {tc:.3e} s) in only {:.1} steps", tc / dt),
-                format!("use a time step of at most {:.2e} s (t_c / 10), or soften the stiffness", tc / 10.0),
-            ));
         }
     }
     Ok(())

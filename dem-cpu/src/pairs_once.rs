@@ -8,10 +8,12 @@
 //! for evaluating each contact once instead of twice (about 20 % faster).
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
 
-use crate::forces::{add_walls, pair_contact, Deepest, Gathered, Laws, Scratch};
-use crate::neighbors::NeighborList;
+use crate::checks::Deepest;
+use crate::forces::{pair_contact, Gathered, Laws, Scratch};
+use crate::neighbours::NeighbourList;
 use crate::particles::Particle;
 use crate::shapes::Shapes;
+use crate::walls::add_walls;
 use crate::walls::Walls;
 use dem_core::real::Real;
 use nalgebra::Vector3;
@@ -67,7 +69,7 @@ impl<R: Real> PairBuffer<R> {
     }
 
     /// Lays out the slots after a list rebuild.
-    pub fn rebuild(&mut self, particles: &[Particle<R>], lists: &NeighborList<R>) {
+    pub fn rebuild(&mut self, particles: &[Particle<R>], lists: &NeighbourList<R>) {
         self.start.clear();
         self.pairs.clear();
         self.start.push(0);
@@ -116,7 +118,7 @@ impl<R: Real> PairBuffer<R> {
         &self,
         i: usize,
         particles: &[Particle<R>],
-        lists: &NeighborList<R>,
+        lists: &NeighbourList<R>,
         walls: &Walls<R>,
         laws: &Laws<R>,
         shapes: &Shapes<R>,

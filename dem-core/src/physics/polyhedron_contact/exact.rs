@@ -1,42 +1,14 @@
-//! The one module that speaks parry3d. parry3d 0.26 and later use glam
-//! vectors; the rest of the code uses nalgebra. Every conversion between the
-//! two happens here, so no glam type leaks out (docs/DESIGN.md, "parry3d").
+//! The exact reference for the fast polyhedron contact rule (the parent
+//! module): the same point rule applied to parry3d's contact manifolds, to
+//! test the fast code against and to run scenes with `contact: (polyhedra:
+//! Exact)`. Vectors cross to parry through `parry_bridge`.
 
+use crate::physics::parry_bridge::{from_parry, to_parry};
 use nalgebra::Vector3;
-use parry3d_f64::math::Vector as PVec;
 
-#[inline]
-pub(crate) fn to_parry(v: &Vector3<f64>) -> PVec {
-    PVec::new(v.x, v.y, v.z)
-}
-
-#[inline]
-pub(crate) fn from_parry(v: PVec) -> Vector3<f64> {
-    Vector3::new(v.x, v.y, v.z)
-}
-
-/// A triangle mesh: vertices and triangles as index triples.
-pub type TriangleMesh = (Vec<Vector3<f64>>, Vec<[u32; 3]>);
-
-/// The convex hull of `points`: its vertices and outward triangles (indices into
-/// the returned vertices). `None` if the points span no volume.
-pub fn convex_hull(points: &[Vector3<f64>]) -> Option<TriangleMesh> {
-    let pts: Vec<PVec> = points.iter().map(to_parry).collect();
-    let (vertices, triangles) = parry3d_f64::transformation::try_convex_hull(&pts).ok()?;
-    if triangles.len() < 4 {
-        return None;
-    }
-    Some((vertices.into_iter().map(from_parry).collect(), triangles))
-}
-
-// ---------------------------------------------------------------------------
-// The exact reference for the fast polyhedron contact
-// (`crate::polyhedron_contact`): the same contact rule applied to parry's
-// contact manifolds, to test the fast code against.
-
-use crate::geometry::WallElement;
-use crate::polyhedron::ConvexPolyhedron;
-use crate::polyhedron_contact::{patch_integrals, Manifold, Pose};
+use super::{patch_integrals, Manifold, Pose};
+use crate::physics::geometry::WallElement;
+use crate::physics::polyhedron::ConvexPolyhedron;
 use parry3d_f64::math::{Matrix as PMat, Pose as PPose, Rotation as PRot};
 use parry3d_f64::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d_f64::shape::{
@@ -191,7 +163,7 @@ fn merge_or_deeper(result: &mut Option<Manifold<f64>>, piece: Manifold<f64>) {
     }
 }
 
-/// [`crate::polyhedron_contact::polyhedron_polyhedron`] computed by parry.
+/// [`crate::physics::polyhedron_contact::polyhedron_polyhedron`] computed by parry.
 pub fn exact_polyhedron_polyhedron(
     a: &ExactShape,
     pa: &Pose<f64>,
@@ -201,7 +173,7 @@ pub fn exact_polyhedron_polyhedron(
     exact_pair(a, &to_parry_pose(pa), &b.shape, &to_parry_pose(pb), None)
 }
 
-/// [`crate::polyhedron_contact::polyhedron_sphere`] computed by parry.
+/// [`crate::physics::polyhedron_contact::polyhedron_sphere`] computed by parry.
 pub fn exact_polyhedron_sphere(
     a: &ExactShape,
     pa: &Pose<f64>,
@@ -218,7 +190,7 @@ pub fn exact_polyhedron_sphere(
     )
 }
 
-/// [`crate::polyhedron_contact::polyhedron_wall`] computed by parry: a plane
+/// [`crate::physics::polyhedron_contact::polyhedron_wall`] computed by parry: a plane
 /// as a `HalfSpace`, a polygon as a fan of triangles whose results are
 /// merged when their normals agree (else the deeper is kept).
 pub fn exact_polyhedron_wall(

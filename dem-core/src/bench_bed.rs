@@ -5,7 +5,7 @@
 //! (shared/anchors/liggghts/RESULTS.md). Used by `dem-validate bench` and the
 //! criterion benches, so both time the same thing.
 
-use crate::material::{Material, Stiffness};
+use crate::physics::material::{Material, Stiffness};
 use crate::scene::{
     ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronSize, Region, Scene,
     Shape, Wall, WallShape,

@@ -7,68 +7,7 @@
 //! z up; the outlet is the slot x in [(width - outlet)/2, (width + outlet)/2]
 //! at z = outlet_height, across the whole depth.
 
-use crate::scene::{ParticleSource, Region, Shape, Sink, Vec3, Wall, WallShape};
-use serde::{Deserialize, Serialize};
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct HopperSpec {
-    /// beta, degrees from the vertical, in (0, 90].
-    pub half_angle_deg: f64,
-    #[serde(default = "default_width")]
-    pub width: f64,
-    #[serde(default = "default_depth")]
-    pub depth: f64,
-    #[serde(default = "default_outlet")]
-    pub outlet_width: f64,
-    #[serde(default = "default_outlet_height")]
-    pub outlet_height: f64,
-    /// The gate is removed at this time, s: long enough for the fill to settle.
-    pub gate_open_time: f64,
-    /// How far below the outlet the sink removes particles, m.
-    #[serde(default = "default_sink_below")]
-    pub sink_below: f64,
-    pub fill: HopperFill,
-}
-
-/// The particles dropped into the hopper before the gate opens.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct HopperFill {
-    pub count: usize,
-    pub shape: Shape,
-    pub material: String,
-    #[serde(default)]
-    pub seed: u64,
-    /// Lattice gap as a fraction of the diameter.
-    #[serde(default = "default_fill_gap")]
-    pub gap: f64,
-    /// Random initial speed, m/s, so that the fill settles into a random packing.
-    #[serde(default = "default_fill_speed")]
-    pub random_speed: f64,
-}
-
-fn default_width() -> f64 {
-    0.14
-}
-fn default_depth() -> f64 {
-    0.05
-}
-fn default_outlet() -> f64 {
-    0.04
-}
-fn default_outlet_height() -> f64 {
-    0.30
-}
-fn default_sink_below() -> f64 {
-    0.03
-}
-fn default_fill_gap() -> f64 {
-    0.2
-}
-fn default_fill_speed() -> f64 {
-    0.1
-}
+use crate::scene::{HopperSpec, ParticleSource, Region, Sink, Vec3, Wall, WallShape};
 
 /// What a hopper expands into.
 #[derive(Clone, Debug, PartialEq)]
@@ -202,6 +141,7 @@ impl HopperSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::{HopperFill, Shape};
 
     fn spec(beta: f64) -> HopperSpec {
         HopperSpec {

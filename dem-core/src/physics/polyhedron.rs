@@ -78,7 +78,6 @@ impl<R: Real> ConvexPolyhedron<R> {
 use nalgebra::{Matrix3, Rotation3, SymmetricEigen, UnitQuaternion};
 use std::collections::{HashMap, HashSet};
 use std::fmt;
-use std::path::Path;
 
 /// Relative tolerance (of the shape's size) for "on the same plane" and "on
 /// the same line". STL stores `f32` coordinates (relative precision 6e-8), so
@@ -266,7 +265,7 @@ impl PolyhedronShape {
     ) -> Result<PolyhedronShape, ShapeError> {
         check_input(points)?;
         let (hull_vertices, triangles) =
-            crate::parry_bridge::convex_hull(points).ok_or_else(no_volume)?;
+            crate::physics::parry_bridge::convex_hull(points).ok_or_else(no_volume)?;
         let tol = GEOMETRY_TOLERANCE * size_of(&hull_vertices);
         let polygons = merge_coplanar(&hull_vertices, &triangles, tol)?;
         let (vertices, loops) = compact(&hull_vertices, &polygons);
@@ -706,79 +705,8 @@ fn build_edges(loops: &[Vec<u32>]) -> Result<Vec<Edge>, ShapeError> {
     Ok(edges)
 }
 
-// ---------------------------------------------------------------------------
-// Shape files.
-// ---------------------------------------------------------------------------
-
-/// The vertices of a shape file: Wavefront OBJ (the positions of all its
-/// objects; positions no face uses are ignored by the reader) or STL, binary
-/// or ASCII, chosen by the extension. Only the points are used:
-/// `PolyhedronShape::from_points` takes their convex hull, so a concave mesh
-/// becomes its hull.
-pub fn load_points(path: &Path) -> Result<Vec<Vector3<f64>>, ShapeError> {
-    let shown = path.display();
-    let extension = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    if !matches!(extension.as_deref(), Some("obj" | "stl")) {
-        return Err(ShapeError::new(
-            format!("shape file `{shown}` is neither .obj nor .stl"),
-            "give a Wavefront OBJ (.obj) or an STL (.stl, binary or ASCII) file",
-        ));
-    }
-    if let Err(e) = std::fs::metadata(path) {
-        return Err(ShapeError::new(
-            format!("cannot open shape file `{shown}`: {e}"),
-            "check the path and that the file exists and is readable",
-        ));
-    }
-    let points = match extension.as_deref() {
-        Some("obj") => read_obj(path)?,
-        _ => read_stl(path)?,
-    };
-    if points.is_empty() {
-        return Err(ShapeError::new(
-            format!("shape file `{shown}` has no vertices"),
-            "export the shape with its vertices and faces",
-        ));
-    }
-    Ok(points)
-}
-
-fn read_obj(path: &Path) -> Result<Vec<Vector3<f64>>, ShapeError> {
-    let (models, _materials) =
-        tobj::load_obj(path, &tobj::LoadOptions::default()).map_err(|e| {
-            ShapeError::new(
-                format!("cannot read OBJ file `{}`: {e}", path.display()),
-                "check that it is a Wavefront OBJ text file with `v x y z` and `f ...` lines",
-            )
-        })?;
-    Ok(models
-        .iter()
-        .flat_map(|m| m.mesh.positions.chunks_exact(3))
-        .map(|p| Vector3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2])))
-        .collect())
-}
-
-fn read_stl(path: &Path) -> Result<Vec<Vector3<f64>>, ShapeError> {
-    let unreadable = |e: std::io::Error| {
-        ShapeError::new(
-            format!("cannot read STL file `{}`: {e}", path.display()),
-            "check that it is a binary or ASCII STL file",
-        )
-    };
-    let file = std::fs::File::open(path).map_err(unreadable)?;
-    let mesh = stl_io::read_stl(&mut std::io::BufReader::new(file)).map_err(unreadable)?;
-    Ok(mesh
-        .vertices
-        .iter()
-        .map(|v| Vector3::new(f64::from(v.0[0]), f64::from(v.0[1]), f64::from(v.0[2])))
-        .collect())
-}
-
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use std::f64::consts::PI;
@@ -794,7 +722,7 @@ mod tests {
         (g.vertices[e.a as usize] - g.vertices[e.b as usize]).norm()
     }
 
-    fn face_sizes(s: &PolyhedronShape) -> Vec<u32> {
+    pub(crate) fn face_sizes(s: &PolyhedronShape) -> Vec<u32> {
         s.geometry.faces.iter().map(|f| f.count).collect()
     }
 
@@ -848,7 +776,7 @@ mod tests {
         assert!(g.inscribed_radius < g.bounding_radius);
     }
 
-    fn check_topology(s: &PolyhedronShape) {
+    pub(crate) fn check_topology(s: &PolyhedronShape) {
         check_topology_within(s, 1e-9);
     }
 
@@ -1098,64 +1026,6 @@ mod tests {
         assert!(PolyhedronShape::from_points(&same, false).is_err());
         assert!(PolyhedronShape::platonic(PlatonicSolid::Cube, 0.0).is_err());
         assert!(PolyhedronShape::platonic(PlatonicSolid::Cube, f64::NAN).is_err());
-    }
-
-    fn fixture(name: &str) -> std::path::PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../data/shapes")
-            .join(name)
-    }
-
-    #[test]
-    fn loads_the_cube_obj() {
-        let points = load_points(&fixture("cube.obj")).unwrap();
-        let s = PolyhedronShape::from_points(&points, false).unwrap();
-        check_topology(&s);
-        assert_relative_eq!(s.volume, 1.0, max_relative = 1e-12);
-        assert_relative_eq!(s.centroid, Vector3::repeat(0.5), epsilon = 1e-12);
-        assert_eq!(face_sizes(&s), vec![4; 6]);
-    }
-
-    #[test]
-    fn loads_the_wedge_stl() {
-        let points = load_points(&fixture("wedge.stl")).unwrap();
-        assert_eq!(points.len(), 6);
-        let s = PolyhedronShape::from_points(&points, true).unwrap();
-        check_topology(&s);
-        assert_relative_eq!(s.volume, 0.5, max_relative = 1e-12);
-        assert_relative_eq!(
-            s.centroid,
-            Vector3::new(1.0 / 3.0, 1.0 / 3.0, 0.5),
-            epsilon = 1e-12
-        );
-        let mut sizes = face_sizes(&s);
-        sizes.sort();
-        assert_eq!(sizes, vec![3, 3, 4, 4, 4]);
-    }
-
-    #[test]
-    fn shape_file_errors_name_the_path() {
-        let e = load_points(&fixture("missing.obj")).unwrap_err();
-        assert!(e.problem.contains("missing.obj"), "{e}");
-        let e = load_points(Path::new("shape.ply")).unwrap_err();
-        assert!(
-            e.problem.contains("shape.ply") && e.fix.contains(".stl"),
-            "{e}"
-        );
-        let dir = std::env::temp_dir().join(format!("dem-core-polyhedron-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for name in ["empty.obj", "empty.STL", "garbage.stl"] {
-            let path = dir.join(name);
-            let text = if name.starts_with("garbage") {
-                "not an stl"
-            } else {
-                ""
-            };
-            std::fs::write(&path, text).unwrap();
-            let e = load_points(&path).unwrap_err();
-            assert!(e.problem.contains(name), "{e}");
-        }
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -2,10 +2,13 @@
 //! writes; `Model::from_scene` turns it into the checked, expanded model that
 //! backends run.
 
-use crate::contact_law::TangentialModel;
-use crate::hopper::HopperSpec;
-use crate::material::Material;
-pub use crate::polyhedron::PlatonicSolid;
+pub mod generate;
+pub mod hopper;
+pub mod shape_files;
+
+use crate::physics::contact_law::TangentialModel;
+use crate::physics::material::Material;
+pub use crate::physics::polyhedron::PlatonicSolid;
 use serde::{Deserialize, Serialize};
 
 pub type Vec3 = [f64; 3];
@@ -282,4 +285,66 @@ pub enum WallShape {
 pub struct Sink {
     pub point: Vec3,
     pub normal: Vec3,
+}
+
+/// The lab slot hopper of the seed paper, built from a few numbers
+/// (`hopper.rs` expands it into walls, a gate, a sink and a fill).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HopperSpec {
+    /// beta, degrees from the vertical, in (0, 90].
+    pub half_angle_deg: f64,
+    #[serde(default = "default_width")]
+    pub width: f64,
+    #[serde(default = "default_depth")]
+    pub depth: f64,
+    #[serde(default = "default_outlet")]
+    pub outlet_width: f64,
+    #[serde(default = "default_outlet_height")]
+    pub outlet_height: f64,
+    /// The gate is removed at this time, s: long enough for the fill to settle.
+    pub gate_open_time: f64,
+    /// How far below the outlet the sink removes particles, m.
+    #[serde(default = "default_sink_below")]
+    pub sink_below: f64,
+    pub fill: HopperFill,
+}
+
+/// The particles dropped into the hopper before the gate opens.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct HopperFill {
+    pub count: usize,
+    pub shape: Shape,
+    pub material: String,
+    #[serde(default)]
+    pub seed: u64,
+    /// Lattice gap as a fraction of the diameter.
+    #[serde(default = "default_fill_gap")]
+    pub gap: f64,
+    /// Random initial speed, m/s, so that the fill settles into a random packing.
+    #[serde(default = "default_fill_speed")]
+    pub random_speed: f64,
+}
+
+fn default_width() -> f64 {
+    0.14
+}
+fn default_depth() -> f64 {
+    0.05
+}
+fn default_outlet() -> f64 {
+    0.04
+}
+fn default_outlet_height() -> f64 {
+    0.30
+}
+fn default_sink_below() -> f64 {
+    0.03
+}
+fn default_fill_gap() -> f64 {
+    0.2
+}
+fn default_fill_speed() -> f64 {
+    0.1
 }

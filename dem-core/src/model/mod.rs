@@ -1,0 +1,135 @@
+//! The checked, expanded model that backends run: every particle listed,
+//! every wall broken into elements, every pair's coefficients known.
+//! `Model::load` reads a scene file; every problem it finds is a
+//! `SceneError` that names the place and the fix. `build.rs` expands the
+//! scene, `checks.rs` checks what the expansion gives, `shapes.rs` resolves
+//! the particle shapes.
+
+mod build;
+mod checks;
+pub mod shapes;
+
+pub use checks::{MIN_STEPS_PER_CONTACT, START_OVERLAP_TOLERANCE};
+
+use crate::error::SceneError;
+use crate::physics::geometry::WallElement;
+use crate::physics::material::MaterialTable;
+use crate::physics::shape::ParticleShape;
+use crate::scene::{ContactModel, Limits, Output, Scene, Sink};
+use nalgebra::{UnitQuaternion, Vector3};
+use std::path::Path;
+
+/// One particle at the start of a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParticleInit {
+    pub id: u32,
+    /// Index into `Model::shapes`.
+    pub shape: u32,
+    pub material: usize,
+    pub mass: f64,
+    /// Principal moments of inertia about the centroid, kg m^2 (body frame).
+    pub inertia: Vector3<f64>,
+    /// Bounding radius of the shape, m.
+    pub radius: f64,
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub angular_velocity: Vector3<f64>,
+    pub orientation: UnitQuaternion<f64>,
+}
+
+/// A wall as elements the contact code can test.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelWall {
+    pub name: String,
+    pub elements: Vec<WallElement<f64>>,
+    pub removed_at: Option<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub name: String,
+    /// The file the scene came from (for messages).
+    pub source: String,
+    pub gravity: Vector3<f64>,
+    pub time_step: f64,
+    pub end_time: f64,
+    pub output: Output,
+    pub materials: MaterialTable,
+    pub contact: ContactModel,
+    /// The distinct particle shapes; particles refer to them by index.
+    pub shapes: Vec<ParticleShape>,
+    pub particles: Vec<ParticleInit>,
+    pub walls: Vec<ModelWall>,
+    pub sinks: Vec<Sink>,
+    pub limits: Limits,
+    /// When the hopper's gate opens, if there is one.
+    pub gate_open_time: Option<f64>,
+}
+
+impl Model {
+    /// Reads and checks a scene file.
+    pub fn load(path: &Path) -> Result<Model, SceneError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            SceneError::new(
+                "the file",
+                format!("cannot be read: {e}"),
+                "check the path and permissions",
+            )
+            .in_file(&file)
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parses and checks scene text; `file` names it in messages.
+    pub fn parse(text: &str, file: &str) -> Result<Model, SceneError> {
+        let scene = Scene::from_ron(text, file)?;
+        Self::from_scene(&scene, file)
+    }
+
+    pub fn from_scene(scene: &Scene, file: &str) -> Result<Model, SceneError> {
+        build::build(scene, file).map_err(|e| e.in_file(file))
+    }
+
+    /// Everything but the particle list: what a backend keeps (the particles
+    /// live in the backend's own layout, and a million of them in both forms
+    /// would double the memory).
+    pub fn without_particles(&self) -> Model {
+        Model {
+            name: self.name.clone(),
+            source: self.source.clone(),
+            gravity: self.gravity,
+            time_step: self.time_step,
+            end_time: self.end_time,
+            output: self.output.clone(),
+            materials: self.materials.clone(),
+            contact: self.contact.clone(),
+            shapes: self.shapes.clone(),
+            particles: Vec::new(),
+            walls: self.walls.clone(),
+            sinks: self.sinks.clone(),
+            limits: self.limits.clone(),
+            gate_open_time: self.gate_open_time,
+        }
+    }
+
+    /// Total mass of all particles, kg.
+    pub fn total_mass(&self) -> f64 {
+        self.particles.iter().map(|p| p.mass).sum()
+    }
+
+    /// Largest bounding radius of any particle, m.
+    pub fn max_radius(&self) -> f64 {
+        self.particles.iter().map(|p| p.radius).fold(0.0, f64::max)
+    }
+
+    /// The shape of particle `p`.
+    pub fn shape_of(&self, p: &ParticleInit) -> &ParticleShape {
+        &self.shapes[p.shape as usize]
+    }
+
+    /// Whether any particle is a polyhedron.
+    pub fn has_polyhedra(&self) -> bool {
+        self.shapes.iter().any(|s| s.polyhedron().is_some())
+    }
+}

@@ -1,0 +1,94 @@
+//! Checks stage: runaway numerics stop the run with a message that says what
+//! to change: a non-finite state (caught in the integrate stage), an overlap
+//! beyond the scene's bound (the deepest contact of the force stage), and
+//! mechanical energy above its ceiling (every `ENERGY_CHECK_EVERY` steps).
+
+use crate::particles::Particle;
+use crate::CpuBackend;
+use dem_core::error::{Partner, RunError};
+use dem_core::real::Real;
+
+/// The deepest overlap seen, relative to the smaller radius.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Deepest {
+    pub ratio: f64,
+    /// Particle ids; `b` is `None` for a wall, with the wall element.
+    pub a: u32,
+    pub b: Option<u32>,
+    pub element: u32,
+}
+
+impl Deepest {
+    pub const NONE: Deepest = Deepest {
+        ratio: 0.0,
+        a: u32::MAX,
+        b: None,
+        element: 0,
+    };
+
+    /// The deeper of two, ties to the lower id: independent of evaluation order.
+    pub fn max(self, other: Deepest) -> Deepest {
+        if other.ratio > self.ratio || (other.ratio == self.ratio && other.a < self.a) {
+            other
+        } else {
+            self
+        }
+    }
+}
+
+impl<R: Real> CpuBackend<R> {
+    pub(crate) fn mechanical_energy(&self) -> f64 {
+        // Sequential sum: the same bits for any thread count.
+        self.particles
+            .iter()
+            .map(|p| p.kinetic_energy(&self.shapes) + self.potential_energy(p))
+            .sum()
+    }
+
+    pub(crate) fn potential_energy(&self, p: &Particle<R>) -> f64 {
+        -(p.mass * self.laws.gravity.dot(&p.pos)).to_f64()
+    }
+
+    pub(crate) fn non_finite(&self, id: u32) -> RunError {
+        RunError::non_finite(self.time(), self.steps, id, self.model.time_step)
+    }
+
+    pub(crate) fn check_overlap(&self) -> Result<(), RunError> {
+        let d = self.deepest;
+        if d.ratio <= self.model.limits.max_overlap {
+            return Ok(());
+        }
+        let partner = match d.b {
+            Some(b) => Partner::Particle(b),
+            None => Partner::Wall(
+                self.model.walls[self.walls.wall_of[d.element as usize] as usize]
+                    .name
+                    .clone(),
+            ),
+        };
+        Err(RunError::overlap(
+            self.time(),
+            self.steps,
+            d.a,
+            &partner,
+            d.ratio,
+            self.model.limits.max_overlap,
+            self.model.time_step,
+        ))
+    }
+
+    pub(crate) fn check_energy(&self) -> Result<(), RunError> {
+        let e = self.mechanical_energy();
+        let rise = e - self.energy_ceiling;
+        if rise.is_finite() && rise <= self.model.limits.max_energy_growth * self.energy_scale {
+            return Ok(());
+        }
+        Err(RunError::energy_growth(
+            self.time(),
+            self.steps,
+            rise,
+            self.energy_scale,
+            self.model.time_step,
+        ))
+    }
+}
