@@ -4,8 +4,9 @@
 //! run in `f32` on the same `f32` inputs.
 //!
 //! All cases run once, in three kernels (force law, integrator, sphere
-//! contacts), each compiled once on its own thread (lavapipe spends seconds
-//! compiling a pipeline); each test then checks its own category of cases.
+//! contacts), each compiled once on its own thread (lavapipe can take
+//! seconds to compile a pipeline); each test then checks its own category
+//! of cases.
 //!
 //! # Tolerances
 //!
@@ -54,13 +55,57 @@
 //! `sin`/`cos`: Vulkan allows an absolute error of 2^-11 on [-pi, pi], which
 //! would make any test of a rotation empty (and any simulation wrong); the
 //! tests allow TRIG_ABS = 2^-21 per call, what hardware `sin` units deliver
-//! (CUDA's `__sinf`: 2^-21.41). That is far more than f32 rounding of a small
-//! angle: a GPU that uses its fast `sin` turns a body by up to 5e-7 rad more
-//! or less than the CPU each step, whatever the spin.
+//! (CUDA documents 2^-21.41 on [-pi, pi] for its `__sinf`). That is far more
+//! than f32 rounding of a small angle: a GPU whose driver maps WGSL's `sin`
+//! to such a unit turns a body by up to about 1e-6 rad more or less than
+//! the CPU each step, whatever the spin. It also limits what the rotation
+//! tests can see: an error of 1e-5 in a turn's angle passes, 1e-4 fails.
+//!
+//! Where a direction comes from a vector within rounding of zero (the
+//! tangential velocity of a purely normal approach, the rolling rate of a
+//! spin about the normal), the direction is noise on both sides; the bound
+//! of such a component is capped by the magnitude it multiplies ([`along`]).
+//! Every test also asserts that its cases met the regimes it is about
+//! (sticking and sliding, each bound of the rolling and twisting torques,
+//! face, edge and vertex regions, exact touching), so a generator change
+//! cannot quietly empty a test.
 //!
 //! The summary each test prints (`--nocapture`) gives the worst
-//! |WGSL - Rust| / B, the count of bit-equal numbers, and the cases whose
-//! bound is infinite (ill-conditioned beyond first order: not compared).
+//! |WGSL - Rust| / B, the count of bit-equal numbers, the cases whose bound
+//! is infinite (ill-conditioned beyond first order: not compared; none at
+//! present), and the tolerance as `k eps |F|` (|F| the largest terms). On
+//! lavapipe (llvmpipe, LLVM 15): sphere_sphere, sphere_plane,
+//! closest_point_on_polygon, sphere_polygon and half_kick bit-equal in every
+//! number; the force law 92-95 % of numbers, drift 87 %, half_kick_spin 73 %,
+//! free_rotation 71 % (multiply-adds contracted or evaluated in another
+//! order, and llvmpipe's own `sin`/`cos`); the worst difference 1.9 B, one
+//! ulp of a final rounding (B is then half an ulp).
+//! The tolerances come to k <= 40 for the force law's forces and torques
+//! (262 for a Cundall-Strack spring turned back into the tangent plane from
+//! nearly along the normal), k <= 20 for the kicks, and k ~ 200 (drift) to
+//! 1000 (free_rotation) where TRIG_ABS dominates.
+//!
+//! # Not twinned, or twinned on purpose differently
+//!
+//! - `relative_spin`, `rolling_torque`, `patch_torque` are private in Rust:
+//!   compared through `contact_force`'s torques (on a wall, torque_on_b is
+//!   exactly minus the rolling and patch torques); `relative_spin`'s WGSL
+//!   output against the Rust body of the function, copied into the test.
+//! - `effective_mass`: the WGSL one has no wall form (forces.wgsl passes the
+//!   particle's mass for a wall); compared on pairs.
+//! - common.wgsl's quaternion helpers are exercised through the integrator,
+//!   not on their own.
+//! - nalgebra's `from_scaled_axis` returns the identity for |w dt| <= 2 eps
+//!   (f32: 2.4e-7 rad), where the WGSL drift still turns: the f32 Rust
+//!   integrator drops such turns, the shader keeps them. The bound is
+//!   widened by the turn in that range ("tiny turn" cases); harmless for the
+//!   CPU backend (f64, cutoff 4e-16 rad).
+//! - Cundall-Strack's switch from sticking to sliding is discontinuous (the
+//!   damping term drops): a case decided by rounding there compares the
+//!   spring only (1 case of 210 at present, at most 2 allowed).
+//! - The de-duplication of a sphere's contacts with two mesh triangles
+//!   (dem-cpu walls.rs `keep_distinct`) is written inline in forces.wgsl, not
+//!   in sphere_contact.wgsl; not tested here.
 
 use dem_core::contact_law::{self as cl, Body, ContactGeometry, ContactLaw, TangentialLaw};
 use dem_core::geometry::{self, polygon_normal, Region, WallElement};
@@ -213,17 +258,24 @@ const DIV_U: f64 = 5.0;
 const SQRT_U: f64 = 10.0;
 /// Absolute error allowed to one `sin` or `cos` (module doc).
 const TRIG_ABS: f64 = 4.76837158203125e-7; // 2^-21
+/// The smallest normal f32: a GPU may flush subnormal results to zero, an
+/// absolute error of up to this much (added to every inexact operation).
+const TINY: f64 = f32::MIN_POSITIVE as f64;
 /// |WGSL - Rust| <= TWIN_K B (module doc).
 const TWIN_K: f64 = 4.0;
 /// |Rust - exact| <= SELF_K B: the bound holds for the Rust side alone.
 const SELF_K: f64 = 2.0;
 
-/// A value (exact, in f64, of the formula on the f32 inputs) and a bound of
-/// the error of one f32 evaluation of it.
+/// A value (exact, in f64, of the formula on the f32 inputs), a bound of
+/// the error of one f32 evaluation of it, and the size of its largest terms
+/// (the sum of the magnitudes of what was added, multiplied, ...: the |F|
+/// of `k eps |F|`, so that e / (eps m) is the k the bound amounts to; only
+/// reported).
 #[derive(Clone, Copy, Debug)]
 struct E {
     v: f64,
     e: f64,
+    m: f64,
 }
 
 /// An f32 input: exact.
@@ -231,6 +283,7 @@ fn x(v: f32) -> E {
     E {
         v: v as f64,
         e: 0.0,
+        m: v.abs() as f64,
     }
 }
 
@@ -240,7 +293,7 @@ fn x(v: f32) -> E {
 /// `v`, fused or not (a fused a b + c whose product and sum are both exact
 /// is exact).
 fn exact(a: E, b: E, v: f64) -> bool {
-    a.e == 0.0 && b.e == 0.0 && (v as f32) as f64 == v
+    a.e == 0.0 && b.e == 0.0 && (v as f32) as f64 == v && (v == 0.0 || v.abs() >= TINY)
 }
 
 impl Add for E {
@@ -252,8 +305,9 @@ impl Add for E {
             e: if exact(self, b, v) {
                 0.0
             } else {
-                self.e + b.e + U * (self.v.abs() + b.v.abs())
+                self.e + b.e + U * (self.v.abs() + b.v.abs()) + TINY
             },
+            m: self.m + b.m,
         }
     }
 }
@@ -268,10 +322,7 @@ impl Sub for E {
 impl Neg for E {
     type Output = E;
     fn neg(self) -> E {
-        E {
-            v: -self.v,
-            e: self.e,
-        }
+        E { v: -self.v, ..self }
     }
 }
 
@@ -284,8 +335,9 @@ impl Mul for E {
             e: if exact(self, b, v) {
                 0.0
             } else {
-                self.v.abs() * b.e + b.v.abs() * self.e + self.e * b.e + U * v.abs()
+                self.v.abs() * b.e + b.v.abs() * self.e + self.e * b.e + U * v.abs() + TINY
             },
+            m: self.m * b.m,
         }
     }
 }
@@ -298,30 +350,40 @@ impl E {
         } else {
             (self.e + v.abs() * b.e) / (b.v.abs() - b.e) + DIV_U * U * v.abs()
         };
-        E { v, e }
+        E {
+            v,
+            e,
+            m: self.m / b.v.abs(),
+        }
     }
     fn sqrt(self) -> E {
         let v = self.v.max(0.0).sqrt();
         let e =
             (self.v + self.e).max(0.0).sqrt() - (self.v - self.e).max(0.0).sqrt() + SQRT_U * U * v;
-        E { v, e }
+        E {
+            v,
+            e,
+            m: self.m.sqrt(),
+        }
     }
     fn abs(self) -> E {
         E {
             v: self.v.abs(),
-            e: self.e,
+            ..self
         }
     }
     fn sin(self) -> E {
         E {
             v: self.v.sin(),
             e: self.e + TRIG_ABS,
+            m: self.m.min(1.0),
         }
     }
     fn cos(self) -> E {
         E {
             v: self.v.cos(),
             e: self.e + TRIG_ABS,
+            m: 1.0,
         }
     }
     /// min: |min(a', b') - min(a, b)| <= max(|a' - a|, |b' - b|).
@@ -336,7 +398,11 @@ impl E {
         } else {
             self.e.max(b.e)
         };
-        E { v, e }
+        E {
+            v,
+            e,
+            m: self.m.max(b.m),
+        }
     }
     /// Whether the sign of the f32 value may differ from the exact one's
     /// (an exact zero is a zero on both sides).
@@ -346,8 +412,8 @@ impl E {
     /// The bound widened by `d` (another branch's distance).
     fn widen(self, d: f64) -> E {
         E {
-            v: self.v,
             e: self.e + d,
+            ..self
         }
     }
 }
@@ -417,6 +483,7 @@ impl V {
         self.zip(b, |p, q| E {
             v: p.v,
             e: p.e.max(q.e),
+            m: p.m.max(q.m),
         })
     }
 }
@@ -431,14 +498,15 @@ fn along(dir: V, len: E, mag: E) -> V {
     r.map(|c| {
         if c.v.is_finite() && c.e.is_finite() {
             E {
-                v: c.v,
                 e: c.e.min(cap),
+                ..c
             }
         } else {
             // |dir| is zero or within rounding of it.
             E {
                 v: if c.v.is_finite() { c.v } else { 0.0 },
                 e: cap,
+                m: mag.m,
             }
         }
     })
@@ -502,10 +570,14 @@ struct Check {
     /// Worst |WGSL - Rust| / B, and |Rust - exact| / B.
     worst_twin: f64,
     worst_self: f64,
-    /// Worst |WGSL - Rust| / (eps |exact|), for comparison with `k eps |F|`.
+    /// Worst |WGSL - Rust| / (eps |F|), |F| the size of the largest terms.
     worst_rel: f64,
     /// Where the worst |WGSL - Rust| / B was met.
     worst_at: String,
+    /// Where the worst |WGSL - Rust| / (eps |F|) was met.
+    worst_rel_at: String,
+    /// The tolerances TWIN_K B in units of eps |F| (for the report).
+    tol_k: Vec<f64>,
     failures: Vec<String>,
 }
 
@@ -518,10 +590,11 @@ impl Check {
     }
 
     fn num(&mut self, case: usize, what: &str, gpu: f32, rust: f32, m: E) {
-        self.num_of(case, what, gpu, rust, m, m.v.abs());
+        self.num_of(case, what, gpu, rust, m, m.m);
     }
 
-    /// `scale`: the size of the vector (|F|) the number is a component of.
+    /// `scale`: the size of the largest terms of the number or of the
+    /// vector it is a component of (the |F| of `k eps |F|`).
     fn num_of(&mut self, case: usize, what: &str, gpu: f32, rust: f32, m: E, scale: f64) {
         self.values += 1;
         if gpu.to_bits() == rust.to_bits() {
@@ -530,9 +603,6 @@ impl Check {
         let d = (gpu as f64 - rust as f64).abs();
         if !m.e.is_finite() {
             self.unbounded += 1;
-            if std::env::var_os("SHOW_UNBOUNDED").is_some() {
-                eprintln!("unbounded: {} case {case}: {what}", self.name);
-            }
             if !gpu.is_finite() || !rust.is_finite() {
                 self.failures.push(format!(
                     "{} case {case}: {what}: WGSL {gpu:e}, Rust {rust:e}",
@@ -567,13 +637,20 @@ impl Check {
             self.worst_twin = self.worst_twin.max(d / m.e);
             self.worst_self = self.worst_self.max(self_d / m.e);
         }
-        if scale != 0.0 {
-            self.worst_rel = self.worst_rel.max(d / (f32::EPSILON as f64 * scale));
+        if scale > 0.0 && scale.is_finite() {
+            let rel = d / (f32::EPSILON as f64 * scale);
+            if rel > self.worst_rel {
+                self.worst_rel_at =
+                    format!("case {case} {what}: WGSL {gpu:e}, Rust {rust:e}, |F| {scale:e}");
+            }
+            self.worst_rel = self.worst_rel.max(rel);
+            self.tol_k
+                .push(TWIN_K * m.e / (f32::EPSILON as f64 * scale));
         }
     }
 
     fn vec(&mut self, case: usize, what: &str, gpu: &[f32], rust: &Vector3<f32>, m: V) {
-        let scale = m.value().norm();
+        let scale = m.0.iter().map(|c| c.m).fold(0.0, f64::max);
         for k in 0..3 {
             self.num_of(
                 case,
@@ -589,7 +666,7 @@ impl Check {
     fn quat(&mut self, case: usize, what: &str, gpu: &[f32; 4], rust: &UnitQuaternion<f32>, m: Q) {
         let r = [rust.i, rust.j, rust.k, rust.w];
         let mm = [m.v.0[0], m.v.0[1], m.v.0[2], m.w];
-        let scale = (m.v.value().norm_squared() + m.w.v * m.w.v).sqrt();
+        let scale = mm.iter().map(|c| c.m).fold(0.0, f64::max);
         for k in 0..4 {
             self.num_of(case, &format!("{what}[{k}]"), gpu[k], r[k], mm[k], scale);
         }
@@ -613,18 +690,30 @@ impl Check {
         }
     }
 
-    fn finish(self) {
+    fn finish(mut self) {
+        self.tol_k.sort_by(f64::total_cmp);
+        let pct = |p: f64| {
+            self.tol_k
+                .get(((self.tol_k.len() as f64 - 1.0) * p) as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
         eprintln!(
-            "{}: {} numbers, {} bit-equal, {} unbounded (not compared); worst |WGSL - Rust| = {:.3} B, \
-             |Rust - exact| = {:.3} B, |WGSL - Rust| = {:.1} eps |exact| (worst: {})",
+            "{}: {} numbers, {} bit-equal, {} unbounded (not compared); worst |WGSL - Rust| = {:.3} B \
+             ({}), |Rust - exact| = {:.3} B; worst |WGSL - Rust| = {:.1} eps |F| ({}); \
+             tolerance {TWIN_K} B = k eps |F|, k: median {:.1}, 90 % {:.1}, max {:.1}",
             self.name,
             self.values,
             self.bit_equal,
             self.unbounded,
             self.worst_twin,
+            self.worst_at,
             self.worst_self,
             self.worst_rel,
-            self.worst_at
+            self.worst_rel_at,
+            pct(0.5),
+            pct(0.9),
+            pct(1.0),
         );
         assert!(self.values > 0, "{}: nothing compared", self.name);
         assert!(
@@ -1516,7 +1605,7 @@ fn closest_model(p: V, verts: &[V], normal: V) -> (V, u32, bool) {
                 // Either the vertex or a point of the edge within rounding of it.
                 let tc = E {
                     v: t.v.clamp(0.0, 1.0),
-                    e: t.e,
+                    ..t
                 };
                 (
                     a.add(ab.scale(tc)),
@@ -2048,7 +2137,9 @@ fn sphere_sphere_agrees_with_the_rust_rule() {
         if c.regime == "exactly touching" {
             assert!(
                 rust.is_none() && out[1][3] == 0.0,
-                "case {i}: exactly touching spheres touch"
+                "case {i}: exactly touching spheres touch: Rust {}, WGSL {}",
+                rust.is_some(),
+                out[1][3] == 1.0
             );
             regimes.add(c.regime);
         }
@@ -2085,11 +2176,14 @@ fn sphere_plane_agrees_with_the_rust_rule() {
         if c.regime == "exactly touching" {
             assert!(
                 rust.is_none() && out[3][3] == 0.0,
-                "case {i}: a sphere exactly touching a plane touches"
+                "case {i}: a sphere exactly touching a plane touches: Rust {}, WGSL {}",
+                rust.is_some(),
+                out[3][3] == 1.0
             );
             assert!(
                 !m.hit_ambiguous,
-                "case {i}: exact touching left to rounding"
+                "case {i}: exact touching left to rounding by the model (ambiguous: {:?})",
+                m.hit_ambiguous
             );
             regimes.add(c.regime);
         }
@@ -2153,11 +2247,14 @@ fn sphere_polygon_and_point_on_polygon_agree_with_the_rust_rule() {
         if c.regime == "exactly touching an edge" {
             assert!(
                 rust.is_none() && out[6][3] == 0.0,
-                "case {i}: a sphere exactly touching an edge touches"
+                "case {i}: a sphere exactly touching an edge touches: Rust {}, WGSL {}",
+                rust.is_some(),
+                out[6][3] == 1.0
             );
             assert!(
                 !m.hit_ambiguous,
-                "case {i}: exact touching left to rounding"
+                "case {i}: exact touching left to rounding by the model (ambiguous: {:?})",
+                m.hit_ambiguous
             );
             regimes.add(c.regime);
         }
