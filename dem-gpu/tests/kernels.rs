@@ -59,7 +59,8 @@
 //! than f32 rounding of a small angle: a GPU whose driver maps WGSL's `sin`
 //! to such a unit turns a body by up to about 1e-6 rad more or less than
 //! the CPU each step, whatever the spin. It also limits what the rotation
-//! tests can see: an error of 1e-5 in a turn's angle passes, 1e-4 fails.
+//! tests can see: an error of 1e-4 in drift's turn angle fails (1e-5
+//! passes); in free_rotation's five turns, 1e-3 fails (1e-4 passes).
 //!
 //! Where a direction comes from a vector within rounding of zero (the
 //! tangential velocity of a purely normal approach, the rolling rate of a
@@ -1811,6 +1812,10 @@ fn check_law(kind: LawKind, name: &'static str) -> Option<Regimes> {
         regimes.add(&format!("tangential {}", m.tangential_regime));
         regimes.add(&format!("rolling {}", m.rolling_regime));
         regimes.add(&format!("twist {}", m.twist_regime));
+        if m.normal_force.v < 0.0 {
+            // Separating faster than the spring pushes: the dashpot pulls.
+            regimes.add("pulling");
+        }
         let tag = format!(
             "{i} ({} {}, {})",
             c.regime,
@@ -1924,6 +1929,7 @@ fn stick_slip_force_agrees_with_the_rust_law() {
     r.at_least("tangential sliding", 30);
     r.at_least("tangential zero", 10);
     r.at_least("normal", 20);
+    r.at_least("pulling", 5);
     r.at_least("wall", 80);
     r.at_least("pair", 80);
 }
