@@ -1,6 +1,6 @@
 //! Kernel-level twin tests: each WGSL function of `contact_law.wgsl`,
 //! `integrator.wgsl` and `sphere_contact.wgsl` against its Rust twin
-//! (`dem_core::contact_law`, `dem_core::integrator`, `dem_core::geometry`)
+//! (`dem_core::physics::contact_law`, `dem_core::physics::integrator`, `dem_core::physics::geometry`)
 //! run in `f32` on the same `f32` inputs.
 //!
 //! All cases run once, in three kernels (force law, integrator, sphere
@@ -108,9 +108,9 @@
 //!   (dem-cpu walls.rs `keep_distinct`) is written inline in forces.wgsl, not
 //!   in sphere_contact.wgsl; not tested here.
 
-use dem_core::contact_law::{self as cl, Body, ContactGeometry, ContactLaw, TangentialLaw};
-use dem_core::geometry::{self, polygon_normal, Region, WallElement};
-use dem_core::integrator;
+use dem_core::physics::contact_law::{self as cl, Body, ContactGeometry, ContactLaw, TangentialLaw};
+use dem_core::physics::geometry::{self, polygon_normal, Region, WallElement};
+use dem_core::physics::integrator;
 use dem_core::rng::SplitMix64;
 use dem_gpu::device::{compose, Gpu};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
