@@ -26,6 +26,7 @@ pub mod real;
 pub mod rng;
 pub mod scene;
 pub mod shape;
+pub mod tolerance;
 
 pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
 pub use error::{Partner, RunError, SceneError};

@@ -1,0 +1,646 @@
+//! Tolerances of a cross-check of a backend that holds its state in f32 against
+//! the f64 reference (docs/COMPARE.md derives each): the per-contact and
+//! per-particle bounds of what rounding a state to f32 changes in its forces and
+//! torques ([`bounds`], from [`contact_bound`] and the position error
+//! [`delta_d`]), the f32 spacing [`ulp32`] they are built on, and the Student t
+//! quantile [`t995`] of the bulk check's prediction interval.
+//!
+//! `t995` lives here rather than in a statistics module: it is a table lookup, the
+//! one piece of statistics the checks need, and it exists to size a tolerance; a
+//! module of its own would hold a single table.
+
+use crate::contact_law::TangentialModel;
+use crate::geometry::WallElement;
+use crate::material::damping_coefficient;
+use crate::model::{Model, ParticleInit};
+use crate::polyhedron_contact::{polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose};
+use crate::shape::ParticleShape;
+use crate::State;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+// to be replaced by the narrow-phase entry
+/// The pose of a body for dem-core's contact functions.
+fn pose(d: &Body) -> Pose<f64> {
+    // Bitwise the quaternion of the former path (a particle's `UnitQuaternion`
+    // overwritten through `as_mut_unchecked`, then `renormalize()`): nalgebra's
+    // `Unit::renormalize` and `Unit::new_normalize` (which `from_quaternion` calls)
+    // both take `coords.norm()` and `unscale_mut` by it. A unit test holds the two
+    // side by side.
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(d.q[0], d.q[1], d.q[2], d.q[3]));
+    Pose::new(d.pos, &q)
+}
+
+// to be replaced by the narrow-phase entry
+/// The overlap of a pair in the reference geometry (None: apart).
+fn pair_overlap(model: &Model, a: &Body, b: &Body) -> Option<f64> {
+    match (model.shape_of(a.init), model.shape_of(b.init)) {
+        (ParticleShape::Sphere { radius: ra }, ParticleShape::Sphere { radius: rb }) => {
+            let o = ra + rb - (a.pos - b.pos).norm();
+            (o > 0.0).then_some(o)
+        }
+        (ParticleShape::Polyhedron(pa), ParticleShape::Polyhedron(pb)) => {
+            polyhedron_polyhedron(&pa.geometry, &pose(a), &pb.geometry, &pose(b)).map(|m| m.overlap)
+        }
+        (ParticleShape::Polyhedron(pa), ParticleShape::Sphere { radius }) => {
+            polyhedron_sphere(&pa.geometry, &pose(a), &b.pos, *radius).map(|m| m.overlap)
+        }
+        (ParticleShape::Sphere { radius }, ParticleShape::Polyhedron(pb)) => {
+            polyhedron_sphere(&pb.geometry, &pose(b), &a.pos, *radius).map(|m| m.overlap)
+        }
+    }
+    .filter(|o| *o > 0.0)
+}
+
+// to be replaced by the narrow-phase entry
+/// The overlap of a particle with a wall element (None: apart).
+fn wall_overlap(model: &Model, a: &Body, e: &WallElement<f64>) -> Option<f64> {
+    match model.shape_of(a.init) {
+        ParticleShape::Sphere { radius } => e.contact(&a.pos, *radius).map(|(g, _)| g.overlap),
+        ParticleShape::Polyhedron(p) => {
+            polyhedron_wall(&p.geometry, &pose(a), e).map(|m| m.overlap)
+        }
+    }
+    .filter(|o| *o > 0.0)
+}
+
+/// Machine epsilon of f32 (the spacing of f32 numbers just above 1).
+pub const EPS32: f64 = f32::EPSILON as f64;
+
+/// Spacing of f32 numbers at |x|.
+pub fn ulp32(x: f64) -> f64 {
+    let a = (x.abs() as f32).max(f32::MIN_POSITIVE);
+    (f32::from_bits(a.to_bits() + 1) - a) as f64
+}
+
+/// Position error of a contact's overlap (docs/COMPARE.md): both bodies'
+/// coordinates rounded (`u_a`, `u_b`: the f32 spacing at each one's largest
+/// coordinate), then, when body a is a polyhedron, its corners transformed in
+/// f32 again (`r_a`, `r_b`: the bounding radii; 0 for a wall).
+pub fn delta_d(u_a: f64, u_b: f64, r_a: f64, r_b: f64, polyhedron: bool) -> f64 {
+    3f64.sqrt() * (u_a + u_b)
+        + if polyhedron {
+            4.0 * EPS32 * (r_a + r_b)
+        } else {
+            0.0
+        }
+}
+
+/// A particle of a state, as the bounds read it.
+#[derive(Clone, Copy)]
+pub struct Body<'a> {
+    pub init: &'a ParticleInit,
+    pub pos: Vector3<f64>,
+    pub vel: Vector3<f64>,
+    pub omega: Vector3<f64>,
+    /// Orientation (w, x, y, z).
+    pub q: [f64; 4],
+    /// f32 spacing at the largest coordinate.
+    pub u: f64,
+}
+
+/// Per-particle tolerances of force and torque on one state, from the contacts
+/// the state has (docs/COMPARE.md, "Check 1").
+pub struct Bounds {
+    /// Per particle, in the state's order: tolerance of |F_c - F_r|, N.
+    pub force: Vec<f64>,
+    /// Tolerance of |T_c - T_r|, N m.
+    pub torque: Vec<f64>,
+    /// Contacts at the edge of contact (within 2 delta_d of touching).
+    pub marginal: usize,
+    /// Contacts the geometric pass found.
+    pub contacts: usize,
+}
+
+/// One contact as its bound reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Contact {
+    /// Overlap in the reference state, m (0 for a near miss).
+    pub overlap: f64,
+    /// Position error of the overlap, m ([`delta_d`]).
+    pub delta_d: f64,
+    /// The pair's normal stiffness k (N/m), damping ratio, friction mu and
+    /// rolling friction mu_r (0 where the scene has no rolling resistance).
+    pub stiffness: f64,
+    pub damping_ratio: f64,
+    pub friction: f64,
+    pub rolling_friction: f64,
+    /// At the edge of contact: it may exist in one backend only.
+    pub marginal: bool,
+}
+
+/// One contact's share of the tolerances of its particle(s).
+pub struct ContactBound {
+    /// Bound of the error of the contact force, N.
+    pub df: f64,
+    /// Bound of the error of its torque on a, and on b, N m.
+    pub dt_a: f64,
+    pub dt_b: f64,
+}
+
+/// The bound of one contact between `a` and `b` (None: a wall), docs/COMPARE.md,
+/// "Check 1".
+pub fn contact_bound(model: &Model, a: &Body, b: Option<&Body>, c: &Contact) -> ContactBound {
+    let Contact {
+        overlap,
+        delta_d: dd,
+        stiffness: k,
+        damping_ratio,
+        friction,
+        rolling_friction: rolling,
+        marginal,
+    } = *c;
+    let dt = model.time_step;
+    let ma = a.init.mass;
+    let m_eff = match b {
+        Some(b) => ma * b.init.mass / (ma + b.init.mass),
+        None => ma,
+    };
+    let ia = a.init.inertia.max();
+    let i_eff = match b {
+        Some(b) => ia * b.init.inertia.max() / (ia + b.init.inertia.max()),
+        None => ia,
+    };
+    let cn = damping_coefficient(k, m_eff, damping_ratio);
+    let (rb, vb, wb) = match b {
+        Some(b) => (b.init.radius, b.vel, b.omega),
+        None => (f64::INFINITY, Vector3::zeros(), Vector3::zeros()),
+    };
+    let ra = a.init.radius;
+    let r_min = ra.min(rb);
+    let v_rel = (a.vel - vb).norm() + a.omega.norm() * ra + wb.norm() * rb.min(1e300);
+    let w_rel = (a.omega - wb).norm();
+    // Direction error of the normal.
+    let dn = dd / r_min;
+    // Rounding of the velocities and the tilt of the normal.
+    let dv = EPS32 * (a.vel.norm() + vb.norm() + a.omega.norm() * ra + wb.norm() * rb.min(1e300))
+        + v_rel * dn;
+    let dw = EPS32 * (a.omega.norm() + wb.norm()) + w_rel * dn;
+    let f = k * overlap.max(0.0) + cn * v_rel;
+    // Normal force: spring on the overlap error, dashpot on the velocity error,
+    // relative rounding of the arithmetic.
+    let dfn = k * dd + cn * dv + 8.0 * EPS32 * f;
+    // Tangential: Coulomb part mu dF_N; the velocity-capped part moves with the
+    // velocity error times m_eff / dt (stick-slip) or (K_t dt + C_t) (a spring
+    // that starts at zero after a reset); the whole force turns with the normal.
+    let g_t = match model.contact.tangential {
+        TangentialModel::StickSlip => m_eff / dt,
+        TangentialModel::CundallStrack {
+            stiffness_ratio,
+            damping_ratio,
+        } => stiffness_ratio * k * dt + damping_ratio * cn,
+    };
+    let mut df = (1.0 + friction) * (dfn + f * dn) + 2.0 * g_t * dv;
+    if marginal {
+        // At the edge of contact the whole force may be there in one backend only:
+        // the spring on at most 2 delta_d plus the dashpot and its friction.
+        df += (1.0 + friction) * (k * (overlap.max(0.0) + 2.0 * dd) + cn * v_rel);
+    }
+    // Torque: lever times the force error, force times the error of its point
+    // (spheres: a few delta_d; polyhedra: the depth-weighted patch centroid moves by up to
+    // its size times delta_d / overlap), rolling and patch torques (mu_r R dF_N, and
+    // their spin caps I_eff / dt times the spin error).
+    let point_error = |r: f64, poly: bool| {
+        if poly {
+            2.0 * r * (dd / overlap.max(dd)).min(1.0) + 2.0 * dd
+        } else {
+            2.0 * dd
+        }
+    };
+    let poly_a = model.shape_of(a.init).polyhedron().is_some();
+    let spin = (rolling + friction) * r_min.min(ra) * dfn + 3.0 * i_eff / dt * dw;
+    let dt_a = ra * df + f * (1.0 + friction) * point_error(ra, poly_a) + spin;
+    let dt_b = match b {
+        Some(b) => {
+            let poly_b = model.shape_of(b.init).polyhedron().is_some();
+            rb * df + f * (1.0 + friction) * point_error(rb, poly_b) + spin
+        }
+        None => 0.0,
+    };
+    ContactBound { df, dt_a, dt_b }
+}
+
+/// Per-particle tolerances of a state of a model (check 1).
+pub fn bounds(model: &Model, state: &State) -> Bounds {
+    let n = state.ids.len();
+    let bodies: Vec<Body> = (0..n)
+        .map(|k| {
+            let p = state.positions[k];
+            let q = state.orientations[k];
+            Body {
+                init: &model.particles[state.ids[k] as usize],
+                pos: Vector3::from(p),
+                vel: Vector3::from(state.velocities[k]),
+                omega: Vector3::from(state.angular_velocities[k]),
+                q,
+                u: ulp32(p.iter().fold(0.0f64, |m, c| m.max(c.abs()))),
+            }
+        })
+        .collect();
+    let g = model.gravity.norm();
+    let mut force: Vec<f64> = bodies
+        .iter()
+        .map(|d| 8.0 * EPS32 * d.init.mass * g + 1e-300)
+        .collect();
+    let mut torque = vec![1e-300; n];
+    let (mut marginal, mut contacts) = (0, 0);
+    let rolling_on = model.contact.rolling_resistance;
+    // Position error of a contact's overlap (docs/COMPARE.md): both bodies' coordinates
+    // rounded, then the polyhedron corners transformed in f32 again.
+    let dd_of = |a: &Body, ub: f64, rb: f64| {
+        let poly = model.shape_of(a.init).polyhedron().is_some();
+        delta_d(a.u, ub, a.init.radius, rb, poly)
+    };
+    // Pairs: sweep along x.
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| bodies[i].pos.x.total_cmp(&bodies[j].pos.x));
+    let r_max = bodies.iter().map(|d| d.init.radius).fold(0.0, f64::max);
+    let u_max = bodies.iter().map(|d| d.u).fold(0.0, f64::max);
+    for (s, &i) in order.iter().enumerate() {
+        for &j in &order[s + 1..] {
+            let (a, b) = (&bodies[i], &bodies[j]);
+            if b.pos.x - a.pos.x > 2.0 * r_max + 20.0 * u_max {
+                break;
+            }
+            let dd = dd_of(a, b.u, b.init.radius).max(dd_of(b, a.u, a.init.radius));
+            let reach = a.init.radius + b.init.radius + 2.0 * dd;
+            if (a.pos - b.pos).norm_squared() >= reach * reach {
+                continue;
+            }
+            let overlap = pair_overlap(model, a, b);
+            // Edge of contact: within 2 delta_d of touching (for a near miss, try b moved
+            // 2 delta_d towards a along the centre line).
+            let near_miss = overlap.is_none() && {
+                let shift = (a.pos - b.pos).normalize() * (2.0 * dd);
+                let moved = Body {
+                    pos: b.pos + shift,
+                    ..*b
+                };
+                pair_overlap(model, a, &moved).is_some()
+            };
+            let is_marginal = near_miss || overlap.is_some_and(|o| o <= 2.0 * dd);
+            if overlap.is_none() && !near_miss {
+                continue;
+            }
+            if overlap.is_some() {
+                contacts += 1;
+            }
+            if is_marginal {
+                marginal += 1;
+            }
+            let pair = model.materials.pair(a.init.material, b.init.material);
+            let m_eff = a.init.mass * b.init.mass / (a.init.mass + b.init.mass);
+            let contact = Contact {
+                overlap: overlap.unwrap_or(0.0),
+                delta_d: dd,
+                stiffness: pair.normal_stiffness(m_eff),
+                damping_ratio: pair.damping_ratio,
+                friction: pair.friction,
+                rolling_friction: if rolling_on {
+                    pair.rolling_friction
+                } else {
+                    0.0
+                },
+                marginal: is_marginal,
+            };
+            let cb = contact_bound(model, a, Some(b), &contact);
+            force[i] += cb.df;
+            force[j] += cb.df;
+            torque[i] += cb.dt_a;
+            torque[j] += cb.dt_b;
+        }
+    }
+    // Walls in place at this time.
+    let time = state.summary.time;
+    for (i, a) in bodies.iter().enumerate() {
+        let dd = dd_of(a, a.u, 0.0);
+        for w in model
+            .walls
+            .iter()
+            .filter(|w| w.removed_at.is_none_or(|t| time < t))
+        {
+            for e in &w.elements {
+                let (q, _) = e.closest_point(&a.pos);
+                let gap_centre = (a.pos - q).norm();
+                if gap_centre > a.init.radius + 2.0 * dd && e.distance(&a.pos) > 0.0 {
+                    continue;
+                }
+                let overlap = wall_overlap(model, a, e);
+                let near_miss = overlap.is_none() && {
+                    let towards = q - a.pos;
+                    let dir = if towards.norm() > 0.0 {
+                        towards.normalize()
+                    } else {
+                        Vector3::zeros()
+                    };
+                    let moved = Body {
+                        pos: a.pos + dir * (2.0 * dd),
+                        ..*a
+                    };
+                    wall_overlap(model, &moved, e).is_some()
+                };
+                if overlap.is_none() && !near_miss {
+                    continue;
+                }
+                if overlap.is_some() {
+                    contacts += 1;
+                }
+                let is_marginal = near_miss || overlap.is_some_and(|o| o <= 2.0 * dd);
+                if is_marginal {
+                    marginal += 1;
+                }
+                let law = model.materials.wall(a.init.material);
+                let contact = Contact {
+                    overlap: overlap.unwrap_or(0.0),
+                    delta_d: dd,
+                    stiffness: law.normal_stiffness(a.init.mass),
+                    damping_ratio: law.damping_ratio,
+                    friction: law.friction,
+                    rolling_friction: if rolling_on {
+                        law.rolling_friction
+                    } else {
+                        0.0
+                    },
+                    marginal: is_marginal,
+                };
+                let cb = contact_bound(model, a, None, &contact);
+                force[i] += cb.df;
+                torque[i] += cb.dt_a;
+            }
+        }
+    }
+    Bounds {
+        force,
+        torque,
+        marginal,
+        contacts,
+    }
+}
+
+/// Two-sided 99 % quantile of the normal distribution.
+pub const Z995: f64 = 2.576;
+
+/// Two-sided 99 % quantiles of Student's t, for 1..=30 degrees of freedom.
+const T995_TABLE: [f64; 30] = [
+    63.657, 9.925, 5.841, 4.604, 4.032, 3.707, 3.499, 3.355, 3.250, 3.169, 3.106, 3.055, 3.012,
+    2.977, 2.947, 2.921, 2.898, 2.878, 2.861, 2.845, 2.831, 2.819, 2.807, 2.797, 2.787, 2.779,
+    2.771, 2.763, 2.756, 2.750,
+];
+
+/// Two-sided 99 % quantile of Student's t with `df` degrees of freedom (the
+/// normal's beyond 30; infinite for none).
+pub fn t995(df: usize) -> f64 {
+    if df == 0 {
+        f64::INFINITY
+    } else if df <= 30 {
+        T995_TABLE[df - 1]
+    } else {
+        2.576
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::Summary;
+    use crate::scene::Scene;
+
+    /// single-bounce's bead material (k = 3.2e5 N/m, mu = mu_wall = 0.3, e = 0.45),
+    /// radius 4 mm, the particles given (far from each other: where they sit in the
+    /// scene does not matter, the states below place them), a floor at z = 0.
+    fn model(positions: &[[f64; 3]]) -> Model {
+        let particles: String = positions
+            .iter()
+            .map(|p| {
+                format!(
+                    "Particle(shape: Sphere(radius: 0.004), material: \"bead\", position: ({}, {}, {})),",
+                    p[0], p[1], p[2]
+                )
+            })
+            .collect();
+        let text = format!(
+            r#"Scene(
+                name: "tolerance-test",
+                gravity: (0.0, 0.0, -9.81),
+                time_step: 1e-6,
+                end_time: 0.1,
+                output: (interval: 0.001),
+                materials: [
+                    Material(name: "bead", density: 1600.0, restitution: 0.45, friction: 0.3,
+                             wall_friction: 0.3, stiffness: Normal(3.2e5)),
+                ],
+                particles: [{particles}],
+                walls: [
+                    (name: "floor", shape: Plane(point: (0.0, 0.0, 0.0), normal: (0.0, 0.0, 1.0))),
+                ],
+            )"#
+        );
+        let scene = Scene::from_ron(&text, "test").unwrap();
+        Model::from_scene(&scene, "test").unwrap()
+    }
+
+    /// A state of the model's particles at rest at `positions`.
+    fn at_rest(positions: &[[f64; 3]]) -> State {
+        let n = positions.len();
+        State {
+            summary: Summary::default(),
+            ids: (0..n as u32).collect(),
+            positions: positions.to_vec(),
+            velocities: vec![[0.0; 3]; n],
+            angular_velocities: vec![[0.0; 3]; n],
+            orientations: vec![[1.0, 0.0, 0.0, 0.0]; n],
+            forces: Vec::new(),
+            torques: Vec::new(),
+        }
+    }
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+    }
+
+    /// The bead's mass, 1600 kg/m^3 (4/3) pi (4 mm)^3 = 4.289e-4 kg, and the floor
+    /// of the particle force tolerance, 8 eps32 m g (= 4.0e-9 N).
+    fn weight_floor(m: &Model) -> f64 {
+        let mass = 1600.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.004f64.powi(3);
+        assert!(close(m.particles[0].mass, mass));
+        assert!(close(m.gravity.norm(), 9.81));
+        // As bounds() computes it, from the model's own mass and |g|.
+        8.0 * EPS32 * m.particles[0].mass * m.gravity.norm() + 1e-300
+    }
+
+    #[test]
+    fn ulp32_is_the_f32_spacing() {
+        // 1 is 2^0: its spacing is 2^-23; 3 lies in [2, 4): 2^-22; 0.054 in
+        // [2^-5, 2^-4): 2^-28; 0 and anything below f32's smallest normal get the
+        // spacing of the subnormals, 2^-149.
+        assert_eq!(ulp32(1.0), 2f64.powi(-23));
+        assert_eq!(ulp32(1.0), EPS32);
+        assert_eq!(ulp32(-3.0), 2f64.powi(-22));
+        assert_eq!(ulp32(0.054), 2f64.powi(-28));
+        assert_eq!(ulp32(0.0), 2f64.powi(-149));
+        assert_eq!(ulp32(1e-300), 2f64.powi(-149));
+    }
+
+    #[test]
+    fn delta_d_adds_the_corner_term_for_polyhedra() {
+        // Spheres: sqrt(3) (u_a + u_b); u = 2^-31 on both: 2 sqrt(3) 2^-31 = 1.613e-9 m.
+        let u = 2f64.powi(-31);
+        assert_eq!(delta_d(u, u, 0.004, 0.004, false), 3f64.sqrt() * (2.0 * u));
+        assert!((delta_d(u, u, 0.004, 0.004, false) - 1.613e-9).abs() < 1e-12);
+        // A polyhedron adds 4 eps32 (r_a + r_b) = 4 2^-23 8 mm = 3.815e-9 m.
+        let poly = delta_d(u, u, 0.004, 0.004, true);
+        assert!(close(
+            poly - delta_d(u, u, 0.004, 0.004, false),
+            4.0 * EPS32 * 0.008
+        ));
+        assert!((4.0 * EPS32 * 0.008 - 3.815e-9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn t995_is_the_table_value() {
+        // Two-sided 99 % quantiles of Student's t (any statistics table): 63.657 for
+        // 1 degree of freedom, 9.925 for 2, 3.169 for 10, 2.750 for 30; the normal's
+        // 2.576 beyond; no degrees of freedom, no interval.
+        assert_eq!(t995(1), 63.657);
+        assert_eq!(t995(2), 9.925);
+        assert_eq!(t995(10), 3.169);
+        assert_eq!(t995(30), 2.750);
+        assert_eq!(t995(31), Z995);
+        assert_eq!(t995(1000), 2.576);
+        assert_eq!(t995(0), f64::INFINITY);
+    }
+
+    #[test]
+    fn a_resting_sphere_on_the_floor() {
+        // A bead of r = 4 mm at rest on the floor, 1 um deep (far above 2 delta_d: not
+        // at the edge of contact). Its largest coordinate, z ~ 0.004, lies in
+        // [2^-8, 2^-7): u = 2^-31; the wall contact's delta_d = sqrt(3) (u + u)
+        // = 1.613e-9 m. At rest every velocity term is 0, so
+        //   F = k o = 3.2e5 1e-6 = 0.32 N,  dF_n = k dd + 8 eps32 F,
+        //   dF = (1 + mu)(dF_n + F dd / r)                      = 6.71e-4 N,
+        //   tol_T = r dF + (1 + mu) F 2 dd + mu r dF_n
+        //         = 2.685e-6 + 1.3e-9 + 6.20e-7                  = 3.31e-6 N m,
+        // with mu = 0.3 (the wall friction), plus 8 eps32 m g on the force.
+        let z = 0.004 - 1e-6;
+        let p = [[0.0, 0.0, z]];
+        let m = model(&[[0.0, 0.0, 0.01]]);
+        let b = bounds(&m, &at_rest(&p));
+        assert_eq!((b.contacts, b.marginal), (1, 0));
+        let (k, mu, r) = (3.2e5, 0.3, 0.004);
+        let law = m.materials.wall(0);
+        assert_eq!((law.normal_stiffness(1.0), law.friction), (k, mu));
+        let u = 2f64.powi(-31);
+        assert_eq!(ulp32(z), u);
+        let dd = 2.0 * 3f64.sqrt() * u;
+        let o = r - z;
+        let f = k * o;
+        let dfn = k * dd + 8.0 * EPS32 * f;
+        let df = (1.0 + mu) * (dfn + f * dd / r);
+        let dt = r * df + (1.0 + mu) * f * 2.0 * dd + mu * r * dfn;
+        assert!(close(b.force[0], df + weight_floor(&m)), "{}", b.force[0]);
+        assert!(close(b.torque[0], dt), "{}", b.torque[0]);
+        assert!((b.force[0] - 6.71e-4).abs() < 0.01e-4, "{}", b.force[0]);
+        assert!((b.torque[0] - 3.31e-6).abs() < 0.01e-6, "{}", b.torque[0]);
+    }
+
+    #[test]
+    fn a_pair_out_of_reach_has_no_contact() {
+        // Two beads 1 mm apart, well above the floor: no contact; each particle keeps
+        // only the floor of its tolerance, 8 eps32 m g (torque: 1e-300).
+        let p = [[0.0, 0.0, 0.05], [0.009, 0.0, 0.05]];
+        let m = model(&[[0.0, 0.0, 0.05], [0.02, 0.0, 0.05]]);
+        let b = bounds(&m, &at_rest(&p));
+        assert_eq!((b.contacts, b.marginal), (0, 0));
+        for k in 0..2 {
+            assert_eq!(b.force[k], weight_floor(&m));
+            assert_eq!(b.torque[k], 1e-300);
+        }
+    }
+
+    #[test]
+    fn a_marginal_contact_adds_the_edge_term() {
+        // Two beads at rest, 1e-9 m apart along x, high above the floor: not touching,
+        // but within 2 delta_d (delta_d = 2 sqrt(3) 2^-31 = 1.613e-9 m: both have their
+        // largest coordinate in [2^-8, 2^-7)), so a near miss at the edge of contact.
+        // Overlap 0 and no velocities: dF_n = k dd, and the edge term adds
+        // (1 + mu) k (0 + 2 dd): dF = (1 + mu)(k dd + 2 k dd) = 3 (1 + mu) k dd
+        // = 2.01e-3 N, with the pair's k = 2 k k / (k + k) = 3.2e5 and mu = 0.3.
+        let x = 0.004 + 0.5e-9;
+        let p = [[-x, 0.0, 0.0055], [x, 0.0, 0.0055]];
+        let m = model(&[[0.0, 0.0, 0.05], [0.02, 0.0, 0.05]]);
+        let b = bounds(&m, &at_rest(&p));
+        assert_eq!((b.contacts, b.marginal), (0, 1));
+        let (k, mu) = (3.2e5, 0.3);
+        let pair = m.materials.pair(0, 0);
+        assert_eq!((pair.normal_stiffness(1.0), pair.friction), (k, mu));
+        let dd = 2.0 * 3f64.sqrt() * 2f64.powi(-31);
+        for f in &b.force {
+            assert!(
+                close(*f, 3.0 * (1.0 + mu) * k * dd + weight_floor(&m)),
+                "{f}"
+            );
+            assert!((f - 2.01e-3).abs() < 0.01e-3, "{f}");
+        }
+        // The same contact, not marginal, lacks exactly the edge term.
+        let body = |k: usize| Body {
+            init: &m.particles[k],
+            pos: Vector3::from(p[k]),
+            vel: Vector3::zeros(),
+            omega: Vector3::zeros(),
+            q: [1.0, 0.0, 0.0, 0.0],
+            u: 2f64.powi(-31),
+        };
+        let c = Contact {
+            overlap: 0.0,
+            delta_d: dd,
+            stiffness: k,
+            damping_ratio: pair.damping_ratio,
+            friction: mu,
+            rolling_friction: 0.0,
+            marginal: true,
+        };
+        let with = contact_bound(&m, &body(0), Some(&body(1)), &c);
+        let without = contact_bound(
+            &m,
+            &body(0),
+            Some(&body(1)),
+            &Contact {
+                marginal: false,
+                ..c
+            },
+        );
+        assert!(close(without.df, (1.0 + mu) * k * dd));
+        assert!(close(with.df - without.df, (1.0 + mu) * k * 2.0 * dd));
+    }
+
+    #[test]
+    fn pose_quaternion_is_bitwise_the_renormalize_path() {
+        // The former path: a particle's UnitQuaternion overwritten unchecked, then
+        // renormalize(). Orientations as a f32 backend returns them are off unit by
+        // ~1e-7; both paths must give the same bits.
+        let m = model(&[[0.0, 0.0, 0.05]]);
+        for q in [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.5, 0.5],
+            [0.9238795, 0.3826834, 0.0, 0.0],
+            [0.1f32 as f64, 0.7f32 as f64, -0.3f32 as f64, 0.64f32 as f64],
+            [0.70710677, -0.0, 0.70710677, 1e-8],
+        ] {
+            let mut u = m.particles[0].orientation;
+            let c = &mut u.as_mut_unchecked().coords;
+            (c.x, c.y, c.z, c.w) = (q[1], q[2], q[3], q[0]);
+            u.renormalize();
+            let body = Body {
+                init: &m.particles[0],
+                pos: Vector3::zeros(),
+                vel: Vector3::zeros(),
+                omega: Vector3::zeros(),
+                q,
+                u: 0.0,
+            };
+            let old = Pose::new(Vector3::zeros(), &u);
+            let new = pose(&body);
+            let bits = |p: &Pose<f64>| p.rotation.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&old), bits(&new), "{q:?}");
+        }
+    }
+}
