@@ -13,6 +13,11 @@
 //!
 //! Exit codes: 0 every check passed, 1 a check is out of tolerance (the message
 //! names it), 2 bad input.
+//!
+//! This module is the command: its arguments and the flow of the checks. A run
+//! is driven by [`drive`]; the checks are [`forces`], [`trajectories`] and
+//! [`bulk`], their report [`report`]; the tolerances come from
+//! `dem_core::tolerance`.
 
 mod bulk;
 mod drive;
