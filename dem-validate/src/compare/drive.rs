@@ -9,6 +9,7 @@ use std::time::Instant;
 use super::{bad, Candidate};
 use crate::{backends, BackendChoice, Failure};
 
+/// Opens the backends of a compare: the reference (the CPU in f64) and the candidate.
 pub(super) struct Engines {
     pub(super) candidate_kind: Candidate,
     pub(super) options: CpuOptions,
