@@ -30,6 +30,7 @@ pub mod physics;
 pub mod real;
 pub mod rng;
 pub mod scene;
+pub mod tolerance;
 
 pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
 pub use error::{Partner, RunError, SceneError};
