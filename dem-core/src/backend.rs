@@ -2,7 +2,7 @@
 //! implements and every tool drives. Query types live here so that backends
 //! depend on dem-core and never on each other.
 
-use crate::error::{RunError, SceneError};
+use crate::error::{RunError, SceneError, StartError};
 use crate::model::{Model, ParticleInit};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -119,7 +119,7 @@ pub trait Backend {
     /// Every particle taken out by a sink so far, in order.
     fn discharges(&self) -> Vec<Discharge>;
     /// Starts again from a scene or a saved state.
-    fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError>;
+    fn reset(&mut self, start: Start<'_>) -> Result<(), StartError>;
     /// Seconds spent in each stage of the step so far, for profiling.
     fn stage_times(&self) -> StageTimes {
         StageTimes::default()

@@ -46,6 +46,60 @@ impl fmt::Display for SceneError {
 
 impl std::error::Error for SceneError {}
 
+/// Why a backend could not start: the scene asks for what this backend cannot
+/// do (a [`SceneError`], with the place and the fix), or the machine does not
+/// give the backend what it needs whatever the scene (threads, a device).
+#[derive(Clone, Debug, PartialEq)]
+pub enum StartError {
+    Scene(SceneError),
+    Machine(MachineError),
+}
+
+/// A resource of the machine that a backend could not have.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MachineError {
+    /// What was asked for: "a pool of 64 threads", "the adapter llvmpipe".
+    pub resource: String,
+    pub problem: String,
+    pub fix: String,
+}
+
+impl fmt::Display for MachineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{}: {}\n  fix: {}",
+            self.resource, self.problem, self.fix
+        )
+    }
+}
+
+impl std::error::Error for MachineError {}
+
+impl fmt::Display for StartError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StartError::Scene(e) => e.fmt(f),
+            StartError::Machine(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for StartError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            StartError::Scene(e) => Some(e),
+            StartError::Machine(e) => Some(e),
+        }
+    }
+}
+
+impl From<SceneError> for StartError {
+    fn from(e: SceneError) -> Self {
+        StartError::Scene(e)
+    }
+}
+
 /// A run that had to stop: the numerics ran away.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunError {

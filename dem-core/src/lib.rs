@@ -33,6 +33,6 @@ pub mod scene;
 pub mod tolerance;
 
 pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
-pub use error::{Partner, RunError, SceneError};
+pub use error::{MachineError, Partner, RunError, SceneError, StartError};
 pub use model::Model;
 pub use real::Real;

@@ -43,7 +43,7 @@ use dem_core::backend::{
     energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
     ENERGY_CHECK_EVERY,
 };
-use dem_core::error::{RunError, SceneError};
+use dem_core::error::{MachineError, RunError, SceneError, StartError};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use forces::{Laws, Springs};
@@ -109,7 +109,7 @@ pub struct CpuBackend<R: Real = f64> {
 
 impl<R: Real> CpuBackend<R> {
     /// A backend over a copy of the model's particles.
-    pub fn new(model: &Model, options: CpuOptions) -> Result<Self, SceneError> {
+    pub fn new(model: &Model, options: CpuOptions) -> Result<Self, StartError> {
         let mut backend = Self::without_particles(model, options, model.max_radius())?;
         backend.reset(Start::Scene(model))?;
         Ok(backend)
@@ -120,7 +120,7 @@ impl<R: Real> CpuBackend<R> {
     /// it goes, so that a large run never holds both forms of its particles
     /// (docs/BENCHMARKS.md, "Memory per sphere"). A later `reset` needs a model
     /// that still has its particles (`model()` of this backend has none).
-    pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, SceneError> {
+    pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, StartError> {
         let max_radius = model.max_radius();
         let mut inits = std::mem::take(&mut model.particles);
         let mut backend = Self::without_particles(&model, options, max_radius)?;
@@ -148,20 +148,20 @@ impl<R: Real> CpuBackend<R> {
         model: &Model,
         options: CpuOptions,
         max_radius: f64,
-    ) -> Result<Self, SceneError> {
+    ) -> Result<Self, StartError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
             .build()
             .map(std::sync::Arc::new)
             .map_err(|e| {
-                SceneError::new(
-                    "--threads",
-                    format!("cannot start the thread pool: {e}"),
-                    "use fewer threads",
-                )
+                StartError::Machine(MachineError {
+                    resource: format!("a pool of {} threads", options.threads),
+                    problem: format!("cannot be started: {e}"),
+                    fix: "ask for fewer threads (CpuOptions::threads; 0 takes one per core)".into(),
+                })
             })?;
         if model.materials.len() > u16::MAX as usize {
-            return Err(SceneError::new(
+            return Err(StartError::Scene(SceneError::new(
                 "materials",
                 format!(
                     "{} materials; the CPU backend takes at most {}",
@@ -169,7 +169,7 @@ impl<R: Real> CpuBackend<R> {
                     u16::MAX
                 ),
                 "use fewer materials",
-            ));
+            )));
         }
         let gravity = vec_of(model.gravity.into());
         let laws = Laws::new(
@@ -180,11 +180,11 @@ impl<R: Real> CpuBackend<R> {
             gravity,
         );
         if !(options.skin.is_finite() && options.skin >= 0.0) {
-            return Err(SceneError::new(
-                "skin",
+            return Err(StartError::Scene(SceneError::new(
+                "CpuOptions::skin",
                 format!("{} is not a fraction of the diameter", options.skin),
                 "give a skin of zero or more, e.g. 0.1",
-            ));
+            )));
         }
         let skin = R::of(options.skin * 2.0 * max_radius);
         Ok(Self {
@@ -384,7 +384,7 @@ impl<R: Real> Backend for CpuBackend<R> {
         self.times
     }
 
-    fn reset(&mut self, start: Start<'_>) -> Result<(), SceneError> {
+    fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {
         let (model, saved) = match start {
             Start::Scene(m) => (m, None),
             Start::Saved(m, s) => (m, Some(s)),

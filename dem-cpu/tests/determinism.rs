@@ -295,12 +295,17 @@ fn a_saved_state_with_a_repeated_particle_is_refused() {
     )
     .unwrap();
     let mut state = b.query(Fields::MOTION);
+    // A bad saved state is bad input (a scene error), not a machine's refusal.
+    let scene_error = |e: dem_core::StartError| match e {
+        dem_core::StartError::Scene(e) => e,
+        other => panic!("expected a scene error, got {other}"),
+    };
     state.ids[1] = state.ids[0];
-    let err = b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err();
+    let err = scene_error(b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err());
     assert!(err.problem.contains("appears twice"), "{err}");
     state.ids[1] = 1;
     state.positions[3][0] = f64::NAN;
-    let err = b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err();
+    let err = scene_error(b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err());
     assert!(err.problem.contains("non-finite"), "{err}");
 }
 

@@ -93,6 +93,24 @@ impl From<dem_core::SceneError> for Failure {
     }
 }
 
+/// A backend that could not start. The library words its errors in library
+/// terms; the command line adds the flag that changes what was asked for.
+impl From<dem_core::StartError> for Failure {
+    fn from(e: dem_core::StartError) -> Self {
+        match e {
+            dem_core::StartError::Scene(e) => e.into(),
+            dem_core::StartError::Machine(e) => {
+                let hint = if e.resource.contains("threads") {
+                    " (on the command line: --threads N)"
+                } else {
+                    " (on the command line: --backend cpu)"
+                };
+                Failure::BadInput(format!("{e}{hint}"))
+            }
+        }
+    }
+}
+
 pub fn io_failure(path: &std::path::Path, e: std::io::Error) -> Failure {
     Failure::BadInput(format!(
         "{}: cannot write: {e}\n  fix: choose another --out folder",
