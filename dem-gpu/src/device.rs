@@ -1,6 +1,6 @@
 //! Finding a GPU (or a software Vulkan device) and talking to it: the adapter
-//! choice, buffers in and out, and the WGSL sources joined into one module
-//! (WGSL has no `#include`).
+//! choice, buffers in and out, one-off kernels for the shader-level tests, and
+//! [`compose`], which joins WGSL sources into one module (WGSL has no `#include`).
 
 use bytemuck::Pod;
 use std::fmt;
@@ -11,7 +11,7 @@ use wgpu::util::DeviceExt;
 pub const REQUIRE_GPU_VAR: &str = "DEM_REQUIRE_GPU";
 
 /// What to tell a user whose machine offers no adapter.
-pub const HOW_TO_GET_AN_ADAPTER: &str = "install a Vulkan, Metal or DirectX 12 driver for your GPU; on a machine without a GPU, Mesa's software Vulkan device works (Debian/Ubuntu: apt-get install mesa-vulkan-drivers); or run with --backend cpu";
+pub const HOW_TO_GET_AN_ADAPTER: &str = "install a Vulkan, Metal or DirectX 12 driver for your GPU; on a machine without a GPU, Mesa's software Vulkan device works (Debian/Ubuntu: apt-get install mesa-vulkan-drivers); or use the CPU backend";
 
 /// No usable adapter, or the device would not start.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -41,8 +41,16 @@ impl Gpu {
     /// name) if set, else a discrete GPU before an integrated one before a
     /// software device; native APIs before OpenGL. `WGPU_BACKEND` restricts the
     /// APIs (e.g. `vulkan`). The device gets the adapter's own limits, not the
-    /// WebGPU defaults (which cap a binding at 128 MiB).
+    /// WebGPU defaults (which cap a binding at 128 MiB), and timestamp queries
+    /// inside passes where the adapter has them (for the per-stage times).
     pub fn new() -> Result<Gpu, NoGpu> {
+        Gpu::with_stage_times(true)
+    }
+
+    /// [`new`](Self::new), asking for the timestamp queries that time the
+    /// step's stages only if `stage_times` (without them a backend on this
+    /// device puts all its time in `StageTimes::unattributed`).
+    pub fn with_stage_times(stage_times: bool) -> Result<Gpu, NoGpu> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
@@ -72,9 +80,14 @@ impl Gpu {
             })?;
         let info = adapter.get_info();
         let limits = adapter.limits();
+        let timestamps = if stage_times && adapter.features().contains(crate::timing::FEATURES) {
+            crate::timing::FEATURES
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("dem-gpu"),
-            required_features: wgpu::Features::empty(),
+            required_features: timestamps,
             required_limits: limits.clone(),
             ..Default::default()
         }))
@@ -92,6 +105,12 @@ impl Gpu {
     /// The device for a test, or `None` (the test then skips, saying so)
     /// when there is none and `DEM_REQUIRE_GPU` is not set. With it set, a
     /// missing adapter fails the test.
+    ///
+    /// Test scaffolding, not part of the backend's API: it is public (and
+    /// hidden from the docs) because other crates' integration tests call it
+    /// (dem-validate's tests/cli.rs and tests/compare.rs), and tests of another
+    /// crate can only see public items.
+    #[doc(hidden)]
     pub fn for_tests() -> Option<Gpu> {
         match Gpu::new() {
             Ok(gpu) => Some(gpu),

@@ -1,5 +1,6 @@
-//! The buffers' element types, shared with the shaders: `#[repr(C)]` `Pod`
-//! structs laid out as the WGSL structs of shaders/step.wgsl declare them
+//! The buffers' element types, shared with the shaders: the twin of
+//! shaders/bindings.wgsl, `#[repr(C)]` `Pod` structs laid out as its WGSL
+//! structs declare them
 //! (WGSL aligns `vec3<f32>` to 16 bytes, so a vec3 is followed by a scalar
 //! that fills its fourth lane). Each size is tested so that a change on one
 //! side cannot silently break the other.

@@ -7,9 +7,28 @@
 //! atomics), gates, sinks and the discharge log. It runs on any adapter wgpu
 //! finds (Vulkan, Metal, DX12, GL), Mesa's software Vulkan device included.
 //!
-//! Each WGSL file in `src/shaders` mirrors one Rust module of dem-core or
-//! dem-cpu (named at its top) and is tested against it (tests/kernels.rs,
+//! The step's stages, the same as the CPU backend's, each a WGSL file in
+//! `src/shaders` (its header names its Rust twin and what it reads and writes):
+//!
+//! - `integrate.wgsl`: the clock, the half kicks and the drift;
+//! - `sinks.wgsl`: particles behind a sink leave, logged;
+//! - `neighbours.wgsl`: the hashed grid, by a counting sort;
+//! - `forces.wgsl`: each particle gathers its contacts' forces;
+//! - `walls.wgsl`: its wall contacts (run inside the gather);
+//! - `checks.wgsl`: non-finite values, overlaps and the energy sums;
+//!
+//! over `bindings.wgsl` (the buffers: the twin of [`layout`]) and the physics
+//! twins, each the WGSL port of one Rust module of dem-core: `common.wgsl`,
+//! `contact_law.wgsl`, `sphere_contact.wgsl`, `integrator.wgsl`,
+//! `polyhedron_contact.wgsl` (or `polyhedra_absent.wgsl` for scenes of
+//! spheres). Each is tested against its twin (tests/kernels.rs,
 //! tests/polyhedron_kernels.rs, tests/backend.rs).
+//!
+//! On the host: [`pipelines`] joins the WGSL into one module and makes the
+//! pipelines; `upload` puts a model in buffers; `encode` holds the step as a
+//! table of dispatches; `readback` reads status, discharges, failures and
+//! energy sums; `timing` splits device time by stage where the adapter has
+//! timestamp queries; [`backend`] ties them together as [`GpuBackend`].
 //!
 //! ```no_run
 //! use dem_core::{Backend, Fields, Model};
@@ -17,7 +36,7 @@
 //!
 //! let model = Model::load(std::path::Path::new("data/scenes/single-bounce.ron")).unwrap();
 //! let gpu = Gpu::new().expect("a GPU adapter");
-//! let mut sim = GpuBackend::new(&model, gpu).unwrap();
+//! let mut sim = GpuBackend::open(&model, gpu).unwrap();
 //! sim.step(1000).unwrap();
 //! let state = sim.query(Fields { positions: true, ..Fields::NONE });
 //! println!("z = {}", state.positions[0][2]);
@@ -25,7 +44,14 @@
 
 pub mod backend;
 pub mod device;
+mod encode;
+pub mod error;
 pub mod layout;
+pub mod pipelines;
 pub mod poly_table;
+mod readback;
+mod timing;
+mod upload;
 
 pub use backend::GpuBackend;
+pub use error::{DeviceError, GpuError};

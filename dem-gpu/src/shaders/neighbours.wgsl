@@ -1,9 +1,13 @@
-// The broad phase: a hashed uniform grid rebuilt every step by a counting
-// sort (count, exclusive prefix sum, scatter), so the work is linear in the
-// particles and the grid needs no bounds. Cells are 2 r_max wide, so every
-// contact partner is in the 27 cells around a particle. A particle is met
-// only in its true cell (two cells may share a bucket), and each bucket's
-// list is sorted by index so that runs are reproducible.
+// The neighbours stage (the broad phase): a hashed uniform grid rebuilt
+// every step by a counting sort (count, exclusive prefix sum, scatter), so the
+// work is linear in the particles and the grid needs no bounds. Cells are
+// 2 r_max wide, so every contact partner is in the 27 cells around a
+// particle. A particle is met only in its true cell (two cells may share a
+// bucket), and each bucket's list is sorted by index so that runs are
+// reproducible. The GPU's own way to dem-cpu's neighbours stage (which keeps
+// Verlet lists instead): the same contacts are found. Reads particles, info;
+// writes cell_of, cell_count, cell_start, cell_fill, sorted, block_sums (the
+// forces stage reads cell_start and sorted).
 
 fn cell_of_pos(p: vec3<f32>) -> vec3<i32> {
     // Clamped so that a particle far away (about to be stopped as non-finite
@@ -17,7 +21,7 @@ fn bucket(c: vec3<i32>) -> u32 {
 }
 
 @compute @workgroup_size(64)
-fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn neighbours_clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = thread_index(gid, nwg);
     if (k >= params.cells || halted()) {
         return;
@@ -26,7 +30,7 @@ fn grid_clear(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
 }
 
 @compute @workgroup_size(64)
-fn grid_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn neighbours_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
     if (i >= params.n || halted()) {
         return;
@@ -59,7 +63,7 @@ fn scan_workgroup(lid: u32) {
 
 // Exclusive prefix sums of the counts within blocks of 256; block totals aside.
 @compute @workgroup_size(256)
-fn scan_blocks(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+fn neighbours_scan_blocks(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let lid = lid3.x;
     let k = wid.x * SCAN_BLOCK + lid;
     let stop = halted();
@@ -80,7 +84,7 @@ fn scan_blocks(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup
 // Exclusive prefix sums of the block totals, by one workgroup; the grand total
 // closes the last bucket.
 @compute @workgroup_size(256)
-fn scan_sums(@builtin(local_invocation_id) lid3: vec3<u32>) {
+fn neighbours_scan_sums(@builtin(local_invocation_id) lid3: vec3<u32>) {
     let lid = lid3.x;
     let blocks = params.cells / SCAN_BLOCK;
     let per = (blocks + SCAN_BLOCK - 1u) / SCAN_BLOCK;
@@ -107,7 +111,7 @@ fn scan_sums(@builtin(local_invocation_id) lid3: vec3<u32>) {
 }
 
 @compute @workgroup_size(256)
-fn scan_add(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
+fn neighbours_scan_add(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
     let k = wid.x * SCAN_BLOCK + lid3.x;
     if (k >= params.cells || halted()) {
         return;
@@ -118,7 +122,7 @@ fn scan_add(@builtin(local_invocation_id) lid3: vec3<u32>, @builtin(workgroup_id
 }
 
 @compute @workgroup_size(64)
-fn grid_scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn neighbours_scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
     if (i >= params.n || halted() || cell_of[i] == NONE) {
         return;
@@ -129,7 +133,7 @@ fn grid_scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
 // Insertion sort of each bucket's few entries: the scatter's order is the
 // device's, the sorted order is the same on every run.
 @compute @workgroup_size(64)
-fn grid_sort(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn neighbours_sort(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let b = thread_index(gid, nwg);
     if (b >= params.cells || halted()) {
         return;

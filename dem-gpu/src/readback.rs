@@ -1,0 +1,217 @@
+//! What the host reads back from the device, and what it makes of it: the
+//! 32-byte status (clock, failure bits), the discharge log, a failed step
+//! decoded into the `RunError` the CPU backend would give, the energy sums
+//! and their check, and the fields a `query` asks for.
+
+use crate::device::Gpu;
+use crate::layout::{
+    Discharge as GpuDischarge, Force, Info, Particle, Status, FAILED_NON_FINITE, FAILED_OVERLAP,
+    FAILED_SPRINGS, FAILED_WALL_TOUCHES, NONE, WALL_KEY,
+};
+use crate::upload::{element_walls, workgroup_count, Run, SPRING_SLOTS};
+use dem_core::backend::{energy_scale, Discharge, Fields, State};
+use dem_core::error::{Partner, RunError};
+use dem_core::model::{Model, ParticleInit};
+
+/// The device's status after the last submission (waits for it).
+pub(crate) fn status(gpu: &Gpu, run: &Run) -> Status {
+    gpu.read::<Status>(&run.buffers.status, 1)[0]
+}
+
+/// Sums of the last energy-sums kernel: kinetic, potential, contacts, particles.
+pub(crate) fn sums(gpu: &Gpu, run: &Run) -> [f64; 4] {
+    let partials: Vec<[f32; 4]> =
+        gpu.read(&run.buffers.partials, workgroup_count(run.slots) as usize);
+    partials.iter().fold([0.0; 4], |mut acc, p| {
+        for c in 0..4 {
+            acc[c] += p[c] as f64;
+        }
+        acc
+    })
+}
+
+/// The discharges logged after the first `have`, in the CPU's order (by
+/// step, then id), each with its mechanical energy as it left (J).
+pub(crate) fn new_discharges(
+    gpu: &Gpu,
+    run: &Run,
+    have: usize,
+    status: &Status,
+    dt: f64,
+) -> Vec<(Discharge, f64)> {
+    let now = status.discharged as usize;
+    if now <= have {
+        return Vec::new();
+    }
+    let mut new: Vec<GpuDischarge> = gpu.read(&run.buffers.discharges, now)[have..].to_vec();
+    new.sort_by_key(|d| (d.step, d.id));
+    new.into_iter()
+        .map(|d| {
+            (
+                Discharge {
+                    time: d.step as f64 * dt,
+                    id: d.id,
+                    mass: d.mass as f64,
+                },
+                d.energy as f64,
+            )
+        })
+        .collect()
+}
+
+/// The error of a failed step, worded as the CPU backend words it.
+pub(crate) fn failure(gpu: &Gpu, run: &Run, model: &Model, status: &Status, step: u64) -> RunError {
+    let dt = model.time_step;
+    let time = step as f64 * dt;
+    if status.failed & FAILED_NON_FINITE != 0 {
+        return RunError::non_finite(time, step, status.nan_id, dt);
+    }
+    if status.failed & FAILED_SPRINGS != 0 {
+        return RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {} has more than {SPRING_SLOTS} contacts with tangential springs, the GPU backend's capacity",
+                status.capacity_id
+            ),
+            fix: "use the stick-slip tangential law, or run this scene on the CPU backend".into(),
+        };
+    }
+    if status.failed & FAILED_WALL_TOUCHES != 0 {
+        return RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {} touches more wall elements at once than the GPU backend holds (8 after merging)",
+                status.capacity_id
+            ),
+            fix: "use coarser wall meshes (fewer triangles meeting where particles rest), or run this scene on the CPU backend".into(),
+        };
+    }
+    debug_assert!(status.failed & FAILED_OVERLAP != 0);
+    let forces: Vec<Force> = gpu.read(&run.buffers.forces, run.slots as usize);
+    let infos: Vec<Info> = gpu.read(&run.buffers.info, run.slots as usize);
+    // The deepest, ties to the lower id: the CPU's choice.
+    let (f, i) = forces
+        .iter()
+        .zip(&infos)
+        .filter(|(_, i)| i.alive != 0)
+        .max_by(|(a, ia), (b, ib)| a.ratio.total_cmp(&b.ratio).then(ib.id.cmp(&ia.id)))
+        .expect("a failing particle");
+    let partner = if f.partner & WALL_KEY != 0 && f.partner != NONE {
+        let element = (f.partner & !WALL_KEY) as usize;
+        Partner::Wall(model.walls[element_walls(model)[element]].name.clone())
+    } else {
+        Partner::Particle(f.partner)
+    };
+    RunError::overlap(
+        time,
+        step,
+        i.id,
+        &partner,
+        f.ratio as f64,
+        model.limits.max_overlap,
+        dt,
+    )
+}
+
+/// The energy check's reference: mechanical energy at the start, what the
+/// sinks took out since, and the scale the growth is measured in.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct EnergyBudget {
+    pub start: f64,
+    /// Energy of the particles that left, J (lowers the ceiling, as on the CPU).
+    pub out: f64,
+    pub scale: f64,
+}
+
+impl EnergyBudget {
+    /// The budget of `particles` whose energy the device summed as `sums`.
+    pub(crate) fn new(model: &Model, particles: &[ParticleInit], sums: [f64; 4]) -> Self {
+        let (potential, kinetic) = (sums[1], sums[0]);
+        let g = model.gravity.norm();
+        let gravity = model.gravity;
+        let scale = energy_scale(
+            g,
+            particles.iter().map(|p| {
+                let ke = 0.5 * p.mass * p.velocity.norm_squared()
+                    + 0.5
+                        * p.inertia
+                            .component_mul(
+                                &(p.orientation.inverse() * p.angular_velocity).map(|w| w * w),
+                            )
+                            .sum();
+                (p.mass, -p.mass * gravity.dot(&p.position), ke, p.radius)
+            }),
+        );
+        EnergyBudget {
+            start: potential + kinetic,
+            out: 0.0,
+            scale,
+        }
+    }
+
+    /// Whether the energy summed as `sums` at step `step` has grown beyond the limit.
+    pub(crate) fn check(&self, sums: [f64; 4], model: &Model, step: u64) -> Result<(), RunError> {
+        let e = sums[0] + sums[1];
+        let rise = e - (self.start - self.out);
+        if rise.is_finite() && rise <= model.limits.max_energy_growth * self.scale {
+            return Ok(());
+        }
+        Err(RunError::energy_growth(
+            step as f64 * model.time_step,
+            step,
+            rise,
+            self.scale,
+            model.time_step,
+        ))
+    }
+}
+
+/// The fields of the particles still in the simulation that `fields` asks for
+/// (read from the device), into `state`.
+pub(crate) fn fill_state(gpu: &Gpu, run: &Run, fields: Fields, state: &mut State) {
+    let motion =
+        fields.positions || fields.velocities || fields.angular_velocities || fields.orientations;
+    let any = motion || fields.forces || fields.torques;
+    if !any {
+        return;
+    }
+    let slots = run.slots as usize;
+    let infos: Vec<Info> = gpu.read(&run.buffers.info, slots);
+    let alive: Vec<usize> = (0..slots).filter(|&i| infos[i].alive != 0).collect();
+    state.ids = alive.iter().map(|&i| infos[i].id).collect();
+    let v3 = |v: [f32; 4]| [v[0] as f64, v[1] as f64, v[2] as f64];
+    if motion {
+        let ps: Vec<Particle> = gpu.read(&run.buffers.particles, slots);
+        let pick = |on: bool, f: &dyn Fn(&Particle) -> [f64; 3]| {
+            if on {
+                alive.iter().map(|&i| f(&ps[i])).collect()
+            } else {
+                Vec::new()
+            }
+        };
+        state.positions = pick(fields.positions, &|p| v3(p.pos_radius));
+        state.velocities = pick(fields.velocities, &|p| v3(p.vel_mass));
+        state.angular_velocities = pick(fields.angular_velocities, &|p| v3(p.omega_inertia));
+        if fields.orientations {
+            state.orientations = alive
+                .iter()
+                .map(|&i| {
+                    let q = ps[i].orient;
+                    [q[3] as f64, q[0] as f64, q[1] as f64, q[2] as f64]
+                })
+                .collect();
+        }
+    }
+    if fields.forces || fields.torques {
+        let fs: Vec<Force> = gpu.read(&run.buffers.forces, slots);
+        let f3 = |v: [f32; 3]| [v[0] as f64, v[1] as f64, v[2] as f64];
+        if fields.forces {
+            state.forces = alive.iter().map(|&i| f3(fs[i].force)).collect();
+        }
+        if fields.torques {
+            state.torques = alive.iter().map(|&i| f3(fs[i].torque)).collect();
+        }
+    }
+}

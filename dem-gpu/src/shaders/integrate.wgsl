@@ -1,0 +1,73 @@
+// The integrate stage: the step's clock and velocity Verlet's kicks and
+// drift over every particle. The twin of dem-cpu's integrate stage
+// (dem-cpu/src/lib.rs step_once: half_kicks, drifts, then half_kicks after the
+// forces), on integrator.wgsl (the twin of dem-core/src/integrator.rs).
+// Reads forces, info; writes particles (motion), status (step, failure bits).
+// The second kick also runs the step's overlap check (checks.wgsl) on the
+// forces it reads: one kernel, as the CPU checks right after its second kick.
+
+@compute @workgroup_size(1)
+fn integrate_clock() {
+    if (atomicLoad(&status.failed) != 0u) {
+        atomicStore(&status.stopped, 1u);
+        return;
+    }
+    atomicAdd(&status.step, 1u);
+}
+
+// A half kick of particle p by its force f (the CPU's half_kicks): the
+// isotropic kick, or the spin kick of a body whose moments differ.
+fn kick(p: Particle, f: Force, per_mass: vec4<f32>) -> Motion {
+    let mass = p.vel_mass.w;
+    let half_dt = 0.5 * params.dt;
+    var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
+    if (per_mass.w == 0.0) {
+        return half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
+    }
+    m.vel = m.vel + f.force * (half_dt / mass);
+    m.omega = half_kick_spin(m.omega, f.torque, m.orient, 1.0 / (per_mass.xyz * mass), half_dt);
+    return m;
+}
+
+// First half kick and drift (the CPU's half_kicks then drifts).
+@compute @workgroup_size(64)
+fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= params.n || stopped() || info[i].alive == 0u) {
+        return;
+    }
+    let p = particles[i];
+    let mass = p.vel_mass.w;
+    let per_mass = anisotropy(info[i].shape);
+    var m = kick(p, forces[i], per_mass);
+    if (per_mass.w == 0.0) {
+        m = drift(m, params.dt);
+    } else {
+        m.pos = m.pos + m.vel * params.dt;
+        m = free_rotation(m, per_mass.xyz * mass, params.dt);
+    }
+    particles[i] = Particle(vec4<f32>(m.pos, p.pos_radius.w), vec4<f32>(m.vel, mass),
+                            vec4<f32>(m.omega, p.omega_inertia.w), m.orient);
+    if (!(finite(m.pos) && finite(m.vel) && finite(m.omega))) {
+        flag_non_finite(info[i].id);
+    }
+}
+
+// Second half kick, then the checks of the step (the CPU's half_kicks and check_overlap).
+@compute @workgroup_size(64)
+fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if (i >= params.n || halted() || info[i].alive == 0u) {
+        return;
+    }
+    let p = particles[i];
+    let f = forces[i];
+    let mass = p.vel_mass.w;
+    let m = kick(p, f, anisotropy(info[i].shape));
+    particles[i].vel_mass = vec4<f32>(m.vel, mass);
+    particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
+    if (!(finite(m.vel) && finite(m.omega))) {
+        flag_non_finite(info[i].id);
+    }
+    check_overlap(f);
+}

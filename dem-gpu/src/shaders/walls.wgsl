@@ -1,0 +1,186 @@
+// The walls stage, run inside the force gather: a particle's contacts with
+// the wall elements (planes and convex polygons), de-duplicated or merged as
+// the CPU's wall contacts are (dem-cpu's walls stage; dem-core/src/geometry.rs
+// for the element geometry, in sphere_contact.wgsl and
+// polyhedron_contact.wgsl). Reads walls, wall_vertices, laws, springs_old,
+// status.step (gates); adds to the particle's Sum (forces.wgsl), writes
+// springs_new and status (capacity).
+
+const MAX_WALL_TOUCHES: u32 = 8u;
+
+fn add_wall_contact(i: u32, me: Particle, mi: Info, e: u32, geo: ContactGeometry, sum: ptr<function, Sum>) {
+    let mass = me.vel_mass.w;
+    let law = resolve(laws[params.n_materials * params.n_materials + mi.material], mass);
+    let key = WALL_KEY | e;
+    var spring = vec3<f32>(0.0);
+    if (params.tangential == 1u) {
+        spring = old_spring(i, key);
+    }
+    let wall = Body(vec3<f32>(0.0), 0.0, vec3<f32>(0.0), 0.0, vec3<f32>(0.0));
+    let f = contact_force(geo, body_of(me), wall, true, mass, law, spring);
+    if (params.tangential == 1u) {
+        keep_spring(i, sum, key, f.spring);
+    }
+    (*sum).force += f.force_on_a;
+    (*sum).torque += f.torque_on_a;
+    (*sum).contacts += 1u;
+    deeper(sum, geo.overlap / me.pos_radius.w, key);
+}
+
+fn wall_present(e: u32) -> bool {
+    return atomicLoad(&status.step) < walls[e].removed_step;
+}
+
+fn load_polygon(e: u32, v: ptr<function, Polygon>) -> u32 {
+    let w = walls[e];
+    for (var k = 0u; k < w.count; k++) {
+        (*v)[k] = wall_vertices[w.first + k].xyz;
+    }
+    return w.count;
+}
+
+struct WallTouch {
+    element: u32,
+    geo: ContactGeometry,
+    region: u32,
+}
+
+// A sphere's wall contacts, de-duplicated across all walls as the CPU's
+// Walls::contacts does: faces first; an edge or vertex touch counts only if its
+// point is not on a polygon already touched by its face, nor the point of a
+// touch already counted.
+fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
+    let pos = me.pos_radius.xyz;
+    let r = me.pos_radius.w;
+    var touches: array<WallTouch, 8>;
+    var count = 0u;
+    var poly: Polygon;
+    for (var e = 0u; e < params.n_walls; e++) {
+        if (!wall_present(e)) {
+            continue;
+        }
+        let w = walls[e];
+        var t = WallTouch(e, no_contact(), REGION_FACE);
+        if (w.kind == 0u) {
+            t.geo = sphere_plane(pos, r, w.point, w.normal);
+        } else {
+            let n = load_polygon(e, &poly);
+            let touch = sphere_polygon(pos, r, &poly, n, w.normal);
+            t.geo = touch.geo;
+            t.region = touch.region;
+        }
+        if (t.geo.hit) {
+            if (count == MAX_WALL_TOUCHES) {
+                atomicMin(&status.capacity_id, mi.id);
+                fail(8u);
+                break;
+            }
+            touches[count] = t;
+            count += 1u;
+        }
+    }
+    if (count == 1u) {
+        add_wall_contact(i, me, mi, touches[0].element, touches[0].geo, sum);
+        return;
+    }
+    // Two closest points on a shared edge differ by rounding of the coordinates.
+    let tol = max(r * 1e-6, (length(pos) + r) * 1.1920929e-7 * 64.0);
+    var kept: array<u32, 8>;
+    var n_kept = 0u;
+    for (var round = 0u; round < 2u; round++) {
+        for (var k = 0u; k < count; k++) {
+            let t = touches[k];
+            let is_face = t.region == REGION_FACE;
+            if (is_face != (round == 0u)) {
+                continue;
+            }
+            let q = t.geo.point + t.geo.normal * (t.geo.overlap * 0.5);
+            var duplicate = false;
+            for (var m = 0u; m < n_kept; m++) {
+                let kt = touches[kept[m]];
+                let qk = kt.geo.point + kt.geo.normal * (kt.geo.overlap * 0.5);
+                let dq = qk - q;
+                var on_touched_face = false;
+                if (!is_face && kt.region == REGION_FACE && walls[kt.element].kind == 1u) {
+                    let n = load_polygon(kt.element, &poly);
+                    on_touched_face = point_on_polygon(q, &poly, n, walls[kt.element].normal, tol);
+                }
+                if (dot(dq, dq) <= tol * tol || on_touched_face) {
+                    duplicate = true;
+                    break;
+                }
+            }
+            if (!duplicate) {
+                kept[n_kept] = k;
+                n_kept += 1u;
+            }
+        }
+    }
+    for (var m = 0u; m < n_kept; m++) {
+        let t = touches[kept[m]];
+        add_wall_contact(i, me, mi, t.element, t.geo, sum);
+    }
+}
+
+// A polyhedron's wall contacts: pieces on coplanar elements (same normal)
+// merge into one contact (dem-cpu's walls stage, add_polyhedron_walls).
+fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
+    var merged: array<Manifold, 8>;
+    var first: array<u32, 8>;
+    var count = 0u;
+    var poly: Polygon;
+    let parallel = 1.0 - 1e-6;
+    for (var e = 0u; e < params.n_walls; e++) {
+        if (!wall_present(e)) {
+            continue;
+        }
+        let w = walls[e];
+        // The bounding sphere first (the CPU's wall lists do this): the contact
+        // functions are large, and their local arrays cost even when they miss.
+        let pos = me.pos_radius.xyz;
+        // A hair beyond the bounding radius: a vertex at it may touch after rounding.
+        let r = me.pos_radius.w * (1.0 + 1e-5);
+        var n = 0u;
+        if (w.kind == 0u) {
+            if (dot(pos - w.point, w.normal) >= r) {
+                continue;
+            }
+        } else {
+            n = load_polygon(e, &poly);
+            let q = closest_point_on_polygon(pos, &poly, n, w.normal).point;
+            if (dot(pos - q, pos - q) >= r * r) {
+                continue;
+            }
+        }
+        var m: Manifold;
+        if (w.kind == 0u) {
+            m = polyhedron_plane(mi.shape, pos, me.orient, w.point, w.normal);
+        } else {
+            m = polyhedron_polygon(mi.shape, pos, me.orient, &poly, n, w.normal);
+        }
+        if (!m.hit) {
+            continue;
+        }
+        var found = false;
+        for (var k = 0u; k < count; k++) {
+            if (dot(merged[k].normal, m.normal) > parallel) {
+                merged[k] = manifold_merge(merged[k], m);
+                found = true;
+                break;
+            }
+        }
+        if (!found) {
+            if (count == MAX_WALL_TOUCHES) {
+                atomicMin(&status.capacity_id, mi.id);
+                fail(8u);
+                break;
+            }
+            merged[count] = m;
+            first[count] = e;
+            count += 1u;
+        }
+    }
+    for (var k = 0u; k < count; k++) {
+        add_wall_contact(i, me, mi, first[k], manifold_geometry(merged[k]), sum);
+    }
+}

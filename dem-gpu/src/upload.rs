@@ -1,0 +1,532 @@
+//! The model on the device: what the GPU backend cannot run (said before
+//! anything is uploaded), then the particles, walls, sinks, pair laws and the
+//! step's constants in the buffers of shaders/bindings.wgsl, and the bind
+//! groups over them.
+
+use crate::device::{workgroups, Gpu};
+use crate::error::{DeviceError, GpuError};
+use crate::layout::{
+    Discharge, Force, Info, PairLaw, Params, Particle, Sink, Spring, Status, Wall, NONE, WALL_KEY,
+};
+use crate::pipelines::{POLYHEDRON_STORAGE_BUFFERS, STEP_STORAGE_BUFFERS};
+use crate::poly_table::PolyTable;
+use dem_core::contact_law::TangentialModel;
+use dem_core::error::SceneError;
+use dem_core::geometry::WallElement;
+use dem_core::material::PairStiffness;
+use dem_core::model::{Model, ParticleInit};
+
+/// Tangential springs kept per particle (Cundall-Strack scenes only).
+pub const SPRING_SLOTS: u32 = 16;
+/// Most vertices of a wall polygon on the GPU (a fixed local array).
+pub const MAX_POLYGON_VERTICES: usize = 16;
+
+/// Buffers the host reads or rewrites.
+pub(crate) struct Buffers {
+    pub params: wgpu::Buffer,
+    pub particles: wgpu::Buffer,
+    pub info: wgpu::Buffer,
+    pub forces: wgpu::Buffer,
+    pub status: wgpu::Buffer,
+    pub discharges: wgpu::Buffer,
+    pub partials: wgpu::Buffer,
+}
+
+/// Everything sized by the particle count, made at each reset.
+pub(crate) struct Run {
+    pub buffers: Buffers,
+    /// Bind groups of group 0 for even and odd force evaluations (the spring
+    /// buffers swap roles: last step's springs are read, this step's written).
+    pub groups: [wgpu::BindGroup; 2],
+    /// Particle slots (particles that left keep theirs, marked not alive).
+    pub slots: u32,
+    pub cells: u32,
+    /// Force evaluations so far (picks the bind group).
+    pub evaluations: u64,
+}
+
+/// What the GPU backend cannot run, said before anything is uploaded.
+pub(crate) fn check_model(model: &Model, gpu: &Gpu) -> Result<(), GpuError> {
+    let file = &model.source;
+    for (w, wall) in model.walls.iter().enumerate() {
+        for (k, e) in wall.elements.iter().enumerate() {
+            if let WallElement::Polygon { vertices, .. } = e {
+                if vertices.len() > MAX_POLYGON_VERTICES {
+                    return Err(SceneError::new(
+                        format!("walls[{w}] ({}), element {k}", wall.name),
+                        format!("a polygon of {} vertices; the GPU backend takes at most {MAX_POLYGON_VERTICES}", vertices.len()),
+                        "split the polygon into triangles, or use the CPU backend",
+                    )
+                    .in_file(file)
+                    .into());
+                }
+            }
+        }
+    }
+    if model.particles.len() >= WALL_KEY as usize {
+        return Err(SceneError::new(
+            "particles",
+            format!(
+                "{} particles; the GPU backend takes fewer than 2^31",
+                model.particles.len()
+            ),
+            "use fewer particles",
+        )
+        .in_file(file)
+        .into());
+    }
+    // The step's storage buffers in group 0, and the polyhedron tables in group 1.
+    let need = if model.has_polyhedra() {
+        STEP_STORAGE_BUFFERS + POLYHEDRON_STORAGE_BUFFERS
+    } else {
+        STEP_STORAGE_BUFFERS
+    };
+    let have = gpu.limits.max_storage_buffers_per_shader_stage;
+    if have < need {
+        return Err(DeviceError {
+            adapter: gpu.info.name.clone(),
+            problem: format!(
+                "it binds {have} storage buffers per shader; the GPU backend needs {need}"
+            ),
+            fix: "use another adapter (WGPU_ADAPTER_NAME, WGPU_BACKEND=vulkan) or the CPU backend"
+                .into(),
+        }
+        .into());
+    }
+    let springs = if model.contact.tangential.has_history() {
+        SPRING_SLOTS as usize * std::mem::size_of::<Spring>()
+    } else {
+        0
+    };
+    let per_particle = std::mem::size_of::<Particle>()
+        .max(std::mem::size_of::<Force>())
+        .max(springs) as u64;
+    let largest = model.particles.len() as u64 * per_particle;
+    if largest > gpu.limits.max_storage_buffer_binding_size {
+        return Err(SceneError::new(
+            "particles",
+            format!(
+                "{} particles need a {largest}-byte buffer; the adapter {} binds at most {}",
+                model.particles.len(),
+                gpu.info.name,
+                gpu.limits.max_storage_buffer_binding_size
+            ),
+            "use fewer particles, or a GPU with larger buffers",
+        )
+        .in_file(file)
+        .into());
+    }
+    Ok(())
+}
+
+/// The polyhedron tables and their bind group (group 1), for scenes with polyhedra.
+pub(crate) type Polyhedra = Option<(PolyTable, wgpu::BindGroup)>;
+
+/// The polyhedron tables, and each shape's index into them, or NONE (spheres).
+pub(crate) fn polyhedra(
+    gpu: &Gpu,
+    model: &Model,
+    layout: &wgpu::BindGroupLayout,
+) -> Result<(Polyhedra, Vec<u32>), SceneError> {
+    if !model.has_polyhedra() {
+        return Ok((None, vec![NONE; model.shapes.len()]));
+    }
+    let table = PolyTable::new(&model.shapes)?;
+    let shapes = gpu.storage("poly shapes", &table.shapes);
+    let data = gpu.storage("poly data", &table.data);
+    let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("polyhedra"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: shapes.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: data.as_entire_binding(),
+            },
+        ],
+    });
+    let index = table.index_of_shape.clone();
+    Ok((Some((table, group)), index))
+}
+
+/// The hashed grid's buckets, cell width and origin for `particles`.
+fn grid(particles: &[ParticleInit], slots: u32) -> (u32, f64, [f32; 3]) {
+    // Buckets: a power of two about twice the particles, at least one scan block.
+    let cells = (2 * slots).next_power_of_two().clamp(256, 1 << 23);
+    let max_radius = particles.iter().fold(0.0f64, |m, p| m.max(p.radius));
+    // Cells wider than the longest reach by more than f32 rounding of a
+    // cell index (about 6e-8 of the cells from the origin, a few thousand at most).
+    let cell = (2.0 * max_radius * (1.0 + 1e-4)).max(1e-12);
+    let (lo, hi) = particles.iter().fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(mut lo, mut hi), p| {
+            for c in 0..3 {
+                lo[c] = lo[c].min(p.position[c]);
+                hi[c] = hi[c].max(p.position[c]);
+            }
+            (lo, hi)
+        },
+    );
+    let origin: [f32; 3] = std::array::from_fn(|c| {
+        if lo[c].is_finite() {
+            (0.5 * (lo[c] + hi[c])) as f32
+        } else {
+            0.0
+        }
+    });
+    (cells, cell, origin)
+}
+
+/// The step's constants.
+fn params(
+    model: &Model,
+    slots: u32,
+    walls: usize,
+    (cells, cell, origin): (u32, f64, [f32; 3]),
+) -> Params {
+    let (tangential, kt_ratio, ct_ratio) = match model.contact.tangential {
+        TangentialModel::StickSlip => (0, 0.0, 0.0),
+        TangentialModel::CundallStrack {
+            stiffness_ratio,
+            damping_ratio,
+        } => (1, stiffness_ratio as f32, damping_ratio as f32),
+    };
+    Params {
+        gravity: model.gravity.map(|g| g as f32).into(),
+        dt: model.time_step as f32,
+        n: slots,
+        cells,
+        inv_cell: (1.0 / cell) as f32,
+        inv_dt: (1.0 / model.time_step) as f32,
+        n_walls: walls as u32,
+        n_sinks: model.sinks.len() as u32,
+        n_materials: model.materials.len() as u32,
+        max_overlap: f32_at_most(model.limits.max_overlap),
+        tangential,
+        kt_ratio,
+        ct_ratio,
+        spring_slots: if tangential == 1 { SPRING_SLOTS } else { 0 },
+        grid_origin: origin,
+        _pad: 0.0,
+    }
+}
+
+/// Uploads `particles` (ids are their positions in the model's list) at step
+/// `steps`, with the model's walls, sinks and pair laws, bound to `layout`
+/// (group 0). Forces are zero until the first evaluation.
+pub(crate) fn upload(
+    gpu: &Gpu,
+    model: &Model,
+    layout: &wgpu::BindGroupLayout,
+    shape_index: &[u32],
+    particles: &[ParticleInit],
+    steps: u64,
+) -> Run {
+    let n = particles.len() as u32;
+    let slots = n.max(1);
+    let grid = grid(particles, slots);
+    let cells = grid.0;
+    let (walls, vertices) = wall_elements(model);
+    let params = params(model, slots, walls.len(), grid);
+    let gpu_particles: Vec<Particle> = particles.iter().map(particle).collect();
+    let infos: Vec<Info> = particles
+        .iter()
+        .map(|p| Info {
+            id: p.id,
+            material: p.material as u32,
+            shape: shape_index[p.shape as usize],
+            alive: 1,
+        })
+        .collect();
+    let sinks: Vec<Sink> = model
+        .sinks
+        .iter()
+        .map(|s| Sink {
+            point: [s.point[0] as f32, s.point[1] as f32, s.point[2] as f32, 0.0],
+            normal: [
+                s.normal[0] as f32,
+                s.normal[1] as f32,
+                s.normal[2] as f32,
+                0.0,
+            ],
+        })
+        .collect();
+    let status = Status {
+        step: steps as u32,
+        nan_id: NONE,
+        capacity_id: NONE,
+        ..Status::default()
+    };
+    let spring_count = (slots * params.spring_slots).max(1) as usize;
+    let empty = vec![
+        Spring {
+            xi: [0.0; 3],
+            key: NONE,
+        };
+        spring_count
+    ];
+    let uniform = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("params"),
+        size: std::mem::size_of::<Params>() as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    gpu.queue
+        .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
+    let u32s = |label: &str, count: u64| gpu.zeroed(label, 4 * count);
+    let buffers = Buffers {
+        params: uniform,
+        particles: gpu.storage("particles", &gpu_particles),
+        info: gpu.storage("info", &infos),
+        forces: gpu.zeroed(
+            "forces",
+            (slots as usize * std::mem::size_of::<Force>()) as u64,
+        ),
+        status: gpu.storage("status", &[status]),
+        discharges: gpu.zeroed(
+            "discharges",
+            (slots as usize * std::mem::size_of::<Discharge>()) as u64,
+        ),
+        partials: gpu.zeroed("partials", 16 * workgroup_count(slots) as u64),
+    };
+    let cell_of = u32s("cell of", slots as u64);
+    let cell_count = u32s("cell count", cells as u64);
+    let cell_start = u32s("cell start", cells as u64 + 1);
+    let cell_fill = u32s("cell fill", cells as u64);
+    let sorted = u32s("sorted", slots as u64);
+    let block_sums = u32s("block sums", (cells / 256) as u64);
+    let walls = gpu.storage("walls", &walls);
+    let wall_vertices = gpu.storage("wall vertices", &vertices);
+    let sinks = gpu.storage("sinks", &sinks);
+    let laws = gpu.storage("laws", &pair_laws(model));
+    let springs = [
+        gpu.storage("springs a", &empty),
+        gpu.storage("springs b", &empty),
+    ];
+    // Group 0 in the order of its bindings (shaders/bindings.wgsl).
+    let group = |old: &wgpu::Buffer, new: &wgpu::Buffer| {
+        let all: [&wgpu::Buffer; 1 + STEP_STORAGE_BUFFERS as usize] = [
+            &buffers.params,
+            &buffers.particles,
+            &buffers.info,
+            &buffers.forces,
+            &cell_of,
+            &cell_count,
+            &cell_start,
+            &cell_fill,
+            &sorted,
+            &block_sums,
+            &walls,
+            &wall_vertices,
+            &sinks,
+            &laws,
+            &buffers.status,
+            &buffers.discharges,
+            &buffers.partials,
+            old,
+            new,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry> = all
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("step"),
+            layout,
+            entries: &entries,
+        })
+    };
+    let groups = [
+        group(&springs[0], &springs[1]),
+        group(&springs[1], &springs[0]),
+    ];
+    Run {
+        buffers,
+        groups,
+        slots,
+        cells,
+        evaluations: 0,
+    }
+}
+
+/// The largest f32 not above `x`: the device compares f32 ratios with it as
+/// the CPU compares with `x`.
+fn f32_at_most(x: f64) -> f32 {
+    let f = x as f32;
+    if f as f64 > x {
+        f32::from_bits(f.to_bits() - 1)
+    } else {
+        f
+    }
+}
+
+/// Workgroups of a dispatch over `threads` (one partial sum each).
+pub(crate) fn workgroup_count(threads: u32) -> u32 {
+    let (x, y) = workgroups(threads);
+    x * y
+}
+
+fn particle(p: &ParticleInit) -> Particle {
+    let q = p.orientation.quaternion();
+    let f = |v: f64| v as f32;
+    Particle {
+        pos_radius: [
+            f(p.position.x),
+            f(p.position.y),
+            f(p.position.z),
+            f(p.radius),
+        ],
+        vel_mass: [f(p.velocity.x), f(p.velocity.y), f(p.velocity.z), f(p.mass)],
+        omega_inertia: [
+            f(p.angular_velocity.x),
+            f(p.angular_velocity.y),
+            f(p.angular_velocity.z),
+            f(p.inertia.mean()),
+        ],
+        orient: [f(q.i), f(q.j), f(q.k), f(q.w)],
+    }
+}
+
+/// The wall each element belongs to, in element order (the order of the
+/// walls buffer).
+pub(crate) fn element_walls(model: &Model) -> Vec<usize> {
+    model
+        .walls
+        .iter()
+        .enumerate()
+        .flat_map(|(w, wall)| std::iter::repeat_n(w, wall.elements.len()))
+        .collect()
+}
+
+/// The first step at which a wall removed at `t` is gone: the CPU's
+/// `time < removed_at` with time = steps dt, in f64.
+fn removed_step(t: Option<f64>, dt: f64) -> u32 {
+    match t {
+        None => NONE,
+        Some(t) => {
+            let mut s = (t / dt).floor().max(0.0) as u64;
+            while (s as f64) * dt < t {
+                s += 1;
+            }
+            while s > 0 && ((s - 1) as f64) * dt >= t {
+                s -= 1;
+            }
+            s.min(NONE as u64) as u32
+        }
+    }
+}
+
+/// Every wall's elements, in order, and the polygons' vertices.
+fn wall_elements(model: &Model) -> (Vec<Wall>, Vec<[f32; 4]>) {
+    let mut walls = Vec::new();
+    let mut vertices = Vec::new();
+    let f3 = |v: &nalgebra::Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
+    for wall in &model.walls {
+        let removed = removed_step(wall.removed_at, model.time_step);
+        for e in &wall.elements {
+            walls.push(match e {
+                WallElement::Plane { point, normal } => Wall {
+                    normal: f3(normal),
+                    kind: 0,
+                    point: f3(point),
+                    removed_step: removed,
+                    ..Wall::default()
+                },
+                WallElement::Polygon {
+                    vertices: vs,
+                    normal,
+                } => {
+                    let first = vertices.len() as u32;
+                    vertices.extend(vs.iter().map(|v| {
+                        let [x, y, z] = f3(v);
+                        [x, y, z, 0.0]
+                    }));
+                    Wall {
+                        normal: f3(normal),
+                        kind: 1,
+                        point: f3(&vs[0]),
+                        first,
+                        count: vs.len() as u32,
+                        removed_step: removed,
+                        _pad: [0; 2],
+                    }
+                }
+            });
+        }
+    }
+    (walls, vertices)
+}
+
+/// The flattened pair laws: particle pairs (materials a, b at a * n + b),
+/// then each material against walls. (dem-cpu's `PairLaw::new` computes the
+/// same coefficients in f64; the one place to change when they move to dem-core.)
+pub(crate) fn pair_laws(model: &Model) -> Vec<PairLaw> {
+    let table = &model.materials;
+    let rolling = model.contact.rolling_resistance;
+    let law = |c: &dem_core::material::PairCoefficients| {
+        let (fixed, per_mass) = match c.stiffness {
+            PairStiffness::Fixed(k) => (k, 0.0),
+            PairStiffness::PerEffectiveMass(f) => (0.0, f),
+        };
+        PairLaw {
+            kn_fixed: fixed as f32,
+            kn_per_mass: per_mass as f32,
+            two_zeta: (2.0 * c.damping_ratio) as f32,
+            friction: c.friction as f32,
+            rolling_friction: if rolling {
+                c.rolling_friction as f32
+            } else {
+                0.0
+            },
+            _pad: [0.0; 3],
+        }
+    };
+    let n = table.len();
+    let mut laws: Vec<PairLaw> = (0..n * n).map(|k| law(table.pair(k / n, k % n))).collect();
+    laws.extend((0..n).map(|a| law(table.wall(a))));
+    laws
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_gate_goes_at_the_cpus_step() {
+        // The CPU keeps a wall while steps * dt < removed_at, in f64.
+        for (t, dt) in [
+            (0.6, 1e-5),
+            (0.8, 1e-5),
+            (0.1, 3e-7),
+            (1e-5, 1e-5),
+            (0.0, 1e-5),
+        ] {
+            let s = removed_step(Some(t), dt) as u64;
+            assert!((s as f64) * dt >= t, "gone at step {s} for t = {t}");
+            assert!(
+                s == 0 || ((s - 1) as f64) * dt < t,
+                "still there at step {} for t = {t}",
+                s - 1
+            );
+        }
+        assert_eq!(removed_step(None, 1e-5), NONE);
+    }
+
+    #[test]
+    fn the_overlap_limit_is_never_rounded_up() {
+        for x in [0.1, 0.05, 0.3, 1.0 / 3.0, 0.25] {
+            let f = f32_at_most(x);
+            assert!(
+                f as f64 <= x && f32::from_bits(f.to_bits() + 1) as f64 > x,
+                "{x} -> {f}"
+            );
+        }
+    }
+}
