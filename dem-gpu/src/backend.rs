@@ -271,9 +271,10 @@ impl Backend for GpuBackend {
         Ok(())
     }
 
-    /// Device time by stage where the adapter has timestamp queries (the
-    /// host's waiting beyond it in `unattributed`); else all of the steps'
-    /// wall-clock time in `unattributed`.
+    /// Device time by stage where the adapter has timestamp queries (one
+    /// step in each submission timed, standing for all of them: timing.rs),
+    /// the rest of the steps' wall-clock time in `unattributed`; else all of
+    /// it in `unattributed`.
     fn stage_times(&self) -> StageTimes {
         let wall = self.device_time.as_secs_f64();
         match &self.timer {

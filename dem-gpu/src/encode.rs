@@ -179,55 +179,71 @@ pub(crate) struct Step<'a> {
 
 impl Step<'_> {
     /// Encodes `plan` into one compute pass and submits it (does not wait).
-    /// With `timer`, a timestamp is written wherever the stage changes.
+    /// With `timer`, timestamps where the stage changes in the middle step (which
+    /// stands for all of them) and around a force evaluation or the energy sums.
     pub(crate) fn submit(&self, run: &mut Run, plan: Plan, mut timer: Option<&mut StageTimer>) {
         // Each force evaluation reads last evaluation's springs and writes
         // this one's: the bind groups alternate.
         let mut evaluations = run.evaluations;
+        if let Some(t) = timer.as_deref_mut() {
+            t.begin();
+        }
+        let timer = std::cell::RefCell::new(timer);
         let mut encoder = self.gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_compute_pass(&Default::default());
             if let Some(group) = self.polyhedra {
                 pass.set_bind_group(1, group, &[]);
             }
-            if let Some(t) = timer.as_deref_mut() {
-                t.begin();
-            }
-            let mut dispatch = |pass: &mut wgpu::ComputePass, (kernel, over): (Kernel, Over)| {
-                if let Some(t) = timer.as_deref_mut() {
-                    t.mark(pass, kernel.stage());
+            // With a timer: timestamps where the stage changes, in the
+            // dispatches given a weight (how many times their time counts).
+            let dispatch = |pass: &mut wgpu::ComputePass,
+                            (kernel, over): (Kernel, Over),
+                            timed: Option<f64>| {
+                if let (Some(t), Some(weight)) = (timer.borrow_mut().as_deref_mut(), timed) {
+                    t.mark(pass, kernel.stage(), weight);
                 }
                 pass.set_pipeline(&self.kernels[kernel]);
                 let (x, y) = groups(run, over);
                 pass.dispatch_workgroups(x, y, 1);
             };
+            // The end of the timed dispatches for now.
+            let pause = |pass: &mut wgpu::ComputePass| {
+                if let Some(t) = timer.borrow_mut().as_deref_mut() {
+                    t.pause(pass);
+                }
+            };
             if plan.forces_first {
                 pass.set_bind_group(0, &run.groups[(evaluations % 2) as usize], &[]);
                 evaluations += 1;
                 for &d in evaluation() {
-                    dispatch(&mut pass, d);
+                    dispatch(&mut pass, d, Some(1.0));
                 }
             }
-            for _ in 0..plan.steps {
+            // The middle step is timed and stands for all of them (timing.rs):
+            // the first, just after the host's read, runs cold.
+            for step in 0..plan.steps {
                 pass.set_bind_group(0, &run.groups[(evaluations % 2) as usize], &[]);
                 evaluations += 1;
+                let timed = (step == plan.steps / 2).then_some(plan.steps as f64);
                 for &d in &STEP {
                     if d.0 == Kernel::SinksRemove && !self.has_sinks {
                         continue;
                     }
-                    dispatch(&mut pass, d);
+                    dispatch(&mut pass, d, timed);
+                }
+                if timed.is_some() {
+                    pause(&mut pass);
                 }
             }
             if plan.energy_sums {
                 pass.set_bind_group(0, &run.groups[0], &[]);
-                dispatch(&mut pass, ENERGY_SUMS);
+                dispatch(&mut pass, ENERGY_SUMS, Some(1.0));
             }
-            if let Some(t) = timer.as_deref_mut() {
-                t.end(&mut pass);
-            }
+            pause(&mut pass);
         }
         run.evaluations = evaluations;
-        if let Some(t) = timer.as_deref() {
+        if let Some(t) = timer.into_inner() {
             t.resolve(&mut encoder);
         }
         self.gpu.queue.submit([encoder.finish()]);

@@ -77,3 +77,37 @@ impl GpuError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_adapter_problem_reads_the_same_as_a_scene_error() {
+        let e = GpuError::from(DeviceError {
+            adapter: "llvmpipe".into(),
+            problem: "it binds 16 storage buffers per shader; the GPU backend needs 18".into(),
+            fix: "use another adapter or the CPU backend".into(),
+        });
+        let text = e.to_string();
+        assert!(text.contains("llvmpipe") && text.contains("fix: use another adapter"));
+        let s = e.into_scene_error();
+        assert_eq!(s.place, "the GPU adapter llvmpipe");
+        assert!(s.problem.contains("16 storage buffers"));
+    }
+
+    #[test]
+    fn library_messages_name_no_command_line_flags() {
+        // The command-line tool adds its own flag hints.
+        let sources = [
+            crate::device::HOW_TO_GET_AN_ADAPTER,
+            include_str!("upload.rs"),
+            include_str!("readback.rs"),
+            include_str!("backend.rs"),
+            include_str!("device.rs"),
+        ];
+        for s in sources {
+            assert!(!s.contains(concat!("--", "backend")), "{s}");
+        }
+    }
+}

@@ -24,8 +24,12 @@ fn stage_times_change_no_result_and_add_up() {
     let mut untimed = GpuBackend::open(&model, plain).expect("GPU backend starts");
     assert!(!untimed.times_stages());
     let steps = 400;
-    timed.step(steps).expect("steps");
+    let t0 = std::time::Instant::now();
     untimed.step(steps).expect("steps");
+    let untimed_wall = t0.elapsed().as_secs_f64();
+    let t0 = std::time::Instant::now();
+    timed.step(steps).expect("steps");
+    let timed_wall = t0.elapsed().as_secs_f64();
     // Bit for bit: the timestamps touch no buffer the kernels read.
     assert_eq!(timed.query(Fields::ALL), untimed.query(Fields::ALL));
     let u = untimed.stage_times();
@@ -33,7 +37,8 @@ fn stage_times_change_no_result_and_add_up() {
     assert_eq!(total(&u), u.unattributed, "{u:?}");
     let t = timed.stage_times();
     eprintln!(
-        "adapter {}: timestamps {}; timed {t:?} ({:.3} s), untimed {:.3} s",
+        "adapter {}: timestamps {}; timed {t:?} (sum {:.3} s, wall {timed_wall:.3} s), \
+         untimed {:.3} s (wall {untimed_wall:.3} s)",
         timed.gpu().describe(),
         timed.times_stages(),
         total(&t),
