@@ -70,7 +70,7 @@ impl GpuBackend {
 
     /// [`open`](Self::open) for callers that take a [`SceneError`]: an
     /// adapter that cannot run the backend is reported as one, placed at
-    /// "the GPU adapter" ([`GpuError::into_scene_error`]).
+    /// the adapter ([`GpuError::into_scene_error`]).
     pub fn new(model: &Model, gpu: Gpu) -> Result<Self, SceneError> {
         Self::open(model, gpu).map_err(GpuError::into_scene_error)
     }

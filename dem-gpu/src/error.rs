@@ -14,10 +14,12 @@ pub enum GpuError {
     Device(DeviceError),
 }
 
-/// An adapter that cannot run the GPU backend.
+/// An adapter that cannot run the GPU backend. (The same fields and wording
+/// as a `MachineError`, should dem-core get one.)
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DeviceError {
-    pub adapter: String,
+    /// What was asked for: "the adapter llvmpipe (...)".
+    pub resource: String,
     pub problem: String,
     pub fix: String,
 }
@@ -26,8 +28,8 @@ impl fmt::Display for DeviceError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "the adapter {}: {}\n  fix: {}",
-            self.adapter, self.problem, self.fix
+            "{}: {}\n  fix: {}",
+            self.resource, self.problem, self.fix
         )
     }
 }
@@ -67,13 +69,11 @@ impl From<DeviceError> for GpuError {
 impl GpuError {
     /// As a [`SceneError`], for callers that take only those (the `Backend`
     /// trait's `reset`, [`GpuBackend::new`](crate::GpuBackend::new)): an
-    /// adapter problem is placed at "the GPU adapter".
+    /// adapter problem is placed at the adapter.
     pub fn into_scene_error(self) -> SceneError {
         match self {
             GpuError::Scene(e) => e,
-            GpuError::Device(e) => {
-                SceneError::new(format!("the GPU adapter {}", e.adapter), e.problem, e.fix)
-            }
+            GpuError::Device(e) => SceneError::new(e.resource, e.problem, e.fix),
         }
     }
 }
@@ -85,14 +85,14 @@ mod tests {
     #[test]
     fn an_adapter_problem_reads_the_same_as_a_scene_error() {
         let e = GpuError::from(DeviceError {
-            adapter: "llvmpipe".into(),
+            resource: "the adapter llvmpipe".into(),
             problem: "it binds 16 storage buffers per shader; the GPU backend needs 18".into(),
             fix: "use another adapter or the CPU backend".into(),
         });
         let text = e.to_string();
         assert!(text.contains("llvmpipe") && text.contains("fix: use another adapter"));
         let s = e.into_scene_error();
-        assert_eq!(s.place, "the GPU adapter llvmpipe");
+        assert_eq!(s.place, "the adapter llvmpipe");
         assert!(s.problem.contains("16 storage buffers"));
     }
 

@@ -84,7 +84,7 @@ pub(crate) fn check_model(model: &Model, gpu: &Gpu) -> Result<(), GpuError> {
     let have = gpu.limits.max_storage_buffers_per_shader_stage;
     if have < need {
         return Err(DeviceError {
-            adapter: gpu.info.name.clone(),
+            resource: format!("the adapter {}", gpu.info.name),
             problem: format!(
                 "it binds {have} storage buffers per shader; the GPU backend needs {need}"
             ),
