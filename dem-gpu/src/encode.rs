@@ -219,6 +219,7 @@ impl Step<'_> {
                 for &d in evaluation() {
                     dispatch(&mut pass, d, Some(1.0));
                 }
+                pause(&mut pass);
             }
             // The middle step is timed and stands for all of them (timing.rs):
             // the first, just after the host's read, runs cold.

@@ -9,7 +9,9 @@
 //! hopper take 7.2 s instead of 5.1 s on lavapipe (one run each); a few
 //! timestamps per submission cost nothing measurable (4.6 s against 4.9 s).
 //! The first step of a submission, just after the host's read, runs cold:
-//! sampling it overestimated the stages by a fifth.
+//! sampling it overestimated the stages by a fifth. In a one-sphere scene,
+//! where a step is mostly dispatch overhead, the sampled stages still summed
+//! to 1.9 times the wall time: [`StageTimer::times`] scales them down to it.
 //!
 //! Timestamps only record when the device reached a point of the pass: they
 //! change no buffer the kernels read, so the results are the same with and
@@ -122,18 +124,25 @@ impl StageTimer {
     }
 
     /// The stages' totals; `wall` is the host's wall-clock time over the same
-    /// submissions, of which what no stage accounts for is `unattributed`
-    /// (zero where the sampled estimate exceeds it).
+    /// submissions, of which what no stage accounts for is `unattributed`.
+    /// Where the sampled estimate exceeds `wall` (a scene so small that a
+    /// step is mostly dispatch overhead, which the timestamps inflate), the
+    /// stages are scaled down to it, keeping their proportions.
     pub(crate) fn times(&self, wall: f64) -> StageTimes {
-        let [integrate, sinks, neighbours, forces, checks] = self.totals;
         let attributed = self.totals.iter().sum::<f64>();
+        let scale = if attributed > wall && attributed > 0.0 {
+            wall / attributed
+        } else {
+            1.0
+        };
+        let [integrate, sinks, neighbours, forces, checks] = self.totals.map(|t| t * scale);
         StageTimes {
             integrate,
             sinks,
             neighbours,
             forces,
             checks,
-            unattributed: (wall - attributed).max(0.0),
+            unattributed: (wall - attributed * scale).max(0.0),
         }
     }
 }
