@@ -130,6 +130,29 @@ pub trait Backend {
 /// (an O(N) sum, too dear for every step).
 pub const ENERGY_CHECK_EVERY: u64 = 200;
 
+/// The energy check of every backend at step `step`: mechanical energy
+/// `energy` may rise above `ceiling` (the start's, less what sinks took out)
+/// by at most `limits.max_energy_growth` times the scene's energy `scale`.
+pub fn check_energy(
+    energy: f64,
+    ceiling: f64,
+    scale: f64,
+    model: &Model,
+    step: u64,
+) -> Result<(), RunError> {
+    let rise = energy - ceiling;
+    if rise.is_finite() && rise <= model.limits.max_energy_growth * scale {
+        return Ok(());
+    }
+    Err(RunError::energy_growth(
+        step as f64 * model.time_step,
+        step,
+        rise,
+        scale,
+        model.time_step,
+    ))
+}
+
 /// Seconds spent in each stage of the step, the stages of every backend's
 /// step loop (docs/ARCHITECTURE.md). Wall-contact forces are gathered in the
 /// force pass, so their time is in `forces`. Time a backend cannot put on one

@@ -9,10 +9,10 @@
 //! one piece of statistics the checks need, and it exists to size a tolerance; a
 //! module of its own would hold a single table.
 
+use crate::model::{Model, ParticleInit};
 use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;
 use crate::physics::material::damping_coefficient;
-use crate::model::{Model, ParticleInit};
 use crate::physics::narrow_phase::{contact, wall_contact};
 use crate::State;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -30,7 +30,10 @@ fn orientation(d: &Body) -> UnitQuaternion<f64> {
 /// The overlap of a pair in the reference geometry (None: apart).
 fn pair_overlap(model: &Model, a: &Body, b: &Body) -> Option<f64> {
     let (qa, qb) = (orientation(a), orientation(b));
-    let (sa, sb) = (model.shape_of(a.init).solid(), model.shape_of(b.init).solid());
+    let (sa, sb) = (
+        model.shape_of(a.init).solid(),
+        model.shape_of(b.init).solid(),
+    );
     contact(sa, (&a.pos, &qa), sb, (&b.pos, &qb))
         .map(|m| m.overlap)
         .filter(|o| *o > 0.0)
@@ -619,7 +622,8 @@ mod tests {
                 u: 0.0,
             };
             let new = orientation(&body);
-            let bits = |q: &UnitQuaternion<f64>| q.coords.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let bits =
+                |q: &UnitQuaternion<f64>| q.coords.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&u), bits(&new), "{q:?}");
         }
     }

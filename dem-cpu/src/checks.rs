@@ -5,6 +5,7 @@
 
 use crate::particles::Particle;
 use crate::CpuBackend;
+use dem_core::backend::check_energy;
 use dem_core::error::{Partner, RunError};
 use dem_core::real::Real;
 
@@ -78,17 +79,12 @@ impl<R: Real> CpuBackend<R> {
     }
 
     pub(crate) fn check_energy(&self) -> Result<(), RunError> {
-        let e = self.mechanical_energy();
-        let rise = e - self.energy_ceiling;
-        if rise.is_finite() && rise <= self.model.limits.max_energy_growth * self.energy_scale {
-            return Ok(());
-        }
-        Err(RunError::energy_growth(
-            self.time(),
-            self.steps,
-            rise,
+        check_energy(
+            self.mechanical_energy(),
+            self.energy_ceiling,
             self.energy_scale,
-            self.model.time_step,
-        ))
+            &self.model,
+            self.steps,
+        )
     }
 }

@@ -77,7 +77,7 @@ impl PolyTable {
                     ),
                     format!(
                         "simplify the shape (fewer hull points, at most {MAX_VERTICES} corners \
-                         and {MAX_FACE_VERTICES} per face), or run with --backend cpu"
+                         and {MAX_FACE_VERTICES} per face), or use the CPU backend"
                     ),
                 ));
             }
@@ -241,6 +241,7 @@ mod tests {
         let e = PolyTable::new(&[ParticleShape::Sphere { radius: 1.0 }, shape]).unwrap_err();
         assert_eq!(e.place, "shapes[1]");
         assert!(e.problem.contains("at most 64 vertices"), "{}", e.problem);
-        assert!(e.fix.contains("--backend cpu"), "{}", e.fix);
+        // The library names no command-line flag (the tool adds those).
+        assert!(e.fix.contains("CPU backend"), "{}", e.fix);
     }
 }

@@ -108,7 +108,9 @@
 //!   (dem-cpu walls.rs `keep_distinct`) is written inline in forces.wgsl, not
 //!   in sphere_contact.wgsl; not tested here.
 
-use dem_core::physics::contact_law::{self as cl, Body, ContactGeometry, ContactLaw, TangentialLaw};
+use dem_core::physics::contact_law::{
+    self as cl, Body, ContactGeometry, ContactLaw, TangentialLaw,
+};
 use dem_core::physics::geometry::{self, polygon_normal, Region, WallElement};
 use dem_core::physics::integrator;
 use dem_core::rng::SplitMix64;

@@ -7,6 +7,15 @@ use dem_cpu::{CpuBackend, CpuOptions};
 use dem_gpu::device::Gpu;
 use dem_gpu::GpuBackend;
 
+/// The GPU, or why there is none with the flag that runs without one.
+pub fn gpu() -> Result<Gpu, Failure> {
+    Gpu::new().map_err(|e| {
+        Failure::BadInput(format!(
+            "--backend gpu: {e} (on the command line: --backend cpu)"
+        ))
+    })
+}
+
 /// A backend over `model` (which it takes, to save memory on large runs).
 /// `auto` takes the GPU when there is one and says on stderr which it took.
 pub fn open(
@@ -17,9 +26,7 @@ pub fn open(
 ) -> Result<Box<dyn Backend>, Failure> {
     let gpu = match choice {
         BackendChoice::Cpu => None,
-        BackendChoice::Gpu => {
-            Some(Gpu::new().map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?)
-        }
+        BackendChoice::Gpu => Some(gpu()?),
         BackendChoice::Auto => match Gpu::new() {
             Ok(gpu) => {
                 eprintln!("--backend auto: using the GPU {}", gpu.describe());

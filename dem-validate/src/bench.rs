@@ -98,8 +98,7 @@ pub fn bench(args: BenchArgs) -> Result<(), Failure> {
 
 /// The same bed on the GPU backend: settled and timed on the device.
 fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
-    let gpu = dem_gpu::device::Gpu::new()
-        .map_err(|e| Failure::BadInput(format!("--backend gpu: {e}")))?;
+    let gpu = crate::backends::gpu()?;
     let adapter = gpu.describe();
     let stop = |e: dem_core::RunError| Failure::Stopped(e.to_string());
     let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
