@@ -1,5 +1,5 @@
 // The checks stage: what stops a run on runaway numerics, as dem-cpu's
-// checks do (check_overlap, check_energy; non-finite ids from drifts and
+// checks do (dem-cpu/src/checks.rs: check_overlap, check_energy; non-finite ids from drifts and
 // half_kicks). The non-finite and overlap tests run inside the integrate
 // kernels, on the values they have just made; the energy sums are a kernel of
 // their own, run every ENERGY_CHECK_EVERY steps and by query, and summed on

@@ -1,5 +1,5 @@
 // Shared by every kernel: the contact geometry that every contact rule
-// produces (dem-core/src/contact_law.rs, ContactGeometry) and quaternion
+// produces (dem-core/src/physics/contact_law.rs, ContactGeometry) and quaternion
 // helpers. Quaternions are vec4 (x, y, z, w), WGSL's order; the Rust side
 // stores (w, x, y, z) and converts at upload.
 

@@ -1,4 +1,4 @@
-// The contact force law: the WGSL twin of dem-core/src/contact_law.rs, line
+// The contact force law: the WGSL twin of dem-core/src/physics/contact_law.rs, line
 // by line (equations: docs/PHYSICS.md). A contact is between body a and body b
 // (a particle, or a fixed wall when `b_is_wall`); the normal points from b to
 // a; forces are on a, and b receives the opposite.

@@ -1,7 +1,7 @@
 // The integrate stage: the step's clock and velocity Verlet's kicks and
 // drift over every particle. The twin of dem-cpu's integrate stage
-// (dem-cpu/src/lib.rs step_once: half_kicks, drifts, then half_kicks after the
-// forces), on integrator.wgsl (the twin of dem-core/src/integrator.rs).
+// (dem-cpu/src/integrate.rs: half_kicks, drifts, then half_kicks after the
+// forces, in the order of lib.rs step_once), on integrator.wgsl (the twin of dem-core/src/physics/integrator.rs).
 // Reads forces, info; writes particles (motion), status (step, failure bits).
 // The second kick also runs the step's overlap check (checks.wgsl) on the
 // forces it reads: one kernel, as the CPU checks right after its second kick.

@@ -1,4 +1,4 @@
-// Velocity Verlet: the WGSL twin of dem-core/src/integrator.rs.
+// Velocity Verlet: the WGSL twin of dem-core/src/physics/integrator.rs.
 
 // A particle's motion as the integrator changes it.
 struct Motion {

@@ -1,5 +1,5 @@
 // Contact of convex polyhedra with polyhedra, spheres, planes and polygon
-// walls: the WGSL port of crates/dem-core/src/polyhedron_contact.rs, whose
+// walls: the WGSL port of dem-core/src/physics/polyhedron_contact/mod.rs, whose
 // module doc is the specification (SAT over a's faces, b's faces, then the
 // Gauss-map-pruned edge pairs with a witness check and an unpruned rerun;
 // ties within TIE_TOLERANCE (r_a + r_b) prefer a's faces, then b's faces,

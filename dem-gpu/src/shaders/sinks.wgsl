@@ -1,6 +1,6 @@
 // The sinks stage: particles behind a sink plane leave the simulation, each
 // logged with its step, mass and mechanical energy. The twin of dem-cpu's
-// sinks stage (apply_sinks). Reads particles, sinks, status.step; writes
+// sinks stage (dem-cpu/src/sinks.rs, apply_sinks). Reads particles, sinks, status.step; writes
 // info.alive, discharges, status.discharged.
 
 // Particles behind a sink leave, logged with their mechanical energy.

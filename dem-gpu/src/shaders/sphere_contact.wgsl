@@ -1,5 +1,5 @@
-// Sphere contacts: with a sphere (dem-core/src/contact_law.rs, sphere_sphere)
-// and with wall elements, planes and convex polygons (dem-core/src/geometry.rs).
+// Sphere contacts: with a sphere (dem-core/src/physics/contact_law.rs, sphere_sphere)
+// and with wall elements, planes and convex polygons (dem-core/src/physics/geometry.rs).
 
 
 // Closest-point regions of a polygon, as geometry.rs's Region.

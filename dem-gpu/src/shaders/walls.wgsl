@@ -1,6 +1,6 @@
 // The walls stage, run inside the force gather: a particle's contacts with
 // the wall elements (planes and convex polygons), de-duplicated or merged as
-// the CPU's wall contacts are (dem-cpu's walls stage; dem-core/src/geometry.rs
+// the CPU's wall contacts are (dem-cpu/src/walls.rs, add_walls; dem-core/src/physics/geometry.rs
 // for the element geometry, in sphere_contact.wgsl and
 // polyhedron_contact.wgsl). Reads walls, wall_vertices, laws, springs_old,
 // status.step (gates); adds to the particle's Sum (forces.wgsl), writes
