@@ -2,9 +2,12 @@
 //! walls into elements, particle sources (lists, lattices, random packings,
 //! the hopper fill) into particles with their shapes, masses and inertias.
 
-use super::checks::*;
+use super::checks::{
+    check_no_overlaps, check_polygon, check_region, check_shape_capacity, check_time_step, finite3,
+    positive,
+};
 use super::shapes::ShapeTable;
-use super::*;
+use super::{Model, ModelWall, ParticleInit};
 use crate::error::SceneError;
 use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;

@@ -3,7 +3,7 @@
 //! inside the walls, shapes that must fit the contact rule's buffers, and a
 //! time step that resolves the shortest contact.
 
-use super::*;
+use super::{ModelWall, ParticleInit};
 use crate::error::SceneError;
 use crate::physics::geometry::{polygon_normal, WallElement};
 use crate::physics::material::{contact_time, MaterialTable, PairStiffness};
@@ -201,7 +201,7 @@ pub(super) fn check_shape_capacity(
 /// How deep two particles overlap at the start (0 if apart), by the fast
 /// contact rule of docs/PHYSICS.md. Coincident centres always overlap (the
 /// rule has no normal for them, so it would call them apart).
-pub(super) fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[ParticleShape]) -> f64 {
+fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[ParticleShape]) -> f64 {
     if p.position == q.position {
         return p.radius + q.radius;
     }
@@ -219,7 +219,7 @@ pub(super) fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[Partic
 }
 
 /// How deep a particle overlaps a wall element at the start (0 if apart).
-pub(super) fn wall_overlap(p: &ParticleInit, shape: &ParticleShape, e: &WallElement<f64>) -> f64 {
+fn wall_overlap(p: &ParticleInit, shape: &ParticleShape, e: &WallElement<f64>) -> f64 {
     wall_contact(shape.solid(), (&p.position, &p.orientation), e).map_or(0.0, |m| m.overlap)
 }
 
