@@ -216,6 +216,16 @@ impl Gpu {
         group: u32,
         buffers: &[&wgpu::Buffer],
     ) -> wgpu::BindGroup {
+        self.bind_layout(&pipeline.get_bind_group_layout(group), None, buffers)
+    }
+
+    /// Binds `buffers` to bindings 0, 1, ... of `layout`.
+    pub fn bind_layout(
+        &self,
+        layout: &wgpu::BindGroupLayout,
+        label: Option<&str>,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
         let entries: Vec<wgpu::BindGroupEntry> = buffers
             .iter()
             .enumerate()
@@ -225,8 +235,8 @@ impl Gpu {
             })
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: None,
-            layout: &pipeline.get_bind_group_layout(group),
+            label,
+            layout,
             entries: &entries,
         })
     }

@@ -132,20 +132,7 @@ pub(crate) fn polyhedra(
     let table = PolyTable::new(&model.shapes)?;
     let shapes = gpu.storage("poly shapes", &table.shapes);
     let data = gpu.storage("poly data", &table.data);
-    let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("polyhedra"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: shapes.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: data.as_entire_binding(),
-            },
-        ],
-    });
+    let group = gpu.bind_layout(layout, Some("polyhedra"), &[&shapes, &data]);
     let index = table.index_of_shape.clone();
     Ok((Some((table, group)), index))
 }
@@ -327,19 +314,7 @@ pub(crate) fn upload(
             old,
             new,
         ];
-        let entries: Vec<wgpu::BindGroupEntry> = all
-            .iter()
-            .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
-                binding: i as u32,
-                resource: b.as_entire_binding(),
-            })
-            .collect();
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("step"),
-            layout,
-            entries: &entries,
-        })
+        gpu.bind_layout(layout, Some("step"), &all)
     };
     let groups = [
         group(&springs[0], &springs[1]),
