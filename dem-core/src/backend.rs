@@ -63,6 +63,10 @@ pub struct Summary {
     /// Particles removed by sinks so far, and their mass (kg).
     pub discharged_count: usize,
     pub discharged_mass: f64,
+    /// The deepest overlap of any contact since the run started (a saved state
+    /// restarts it), as a fraction of the smaller radius: the figure the seed
+    /// paper keeps under 5 %.
+    pub peak_overlap: f64,
 }
 
 /// The state of a run as a backend reports it, in f64 whatever the backend

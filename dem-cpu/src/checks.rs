@@ -54,8 +54,9 @@ impl<R: Real> CpuBackend<R> {
         RunError::non_finite(self.time(), self.steps, id, self.model.time_step)
     }
 
-    pub(crate) fn check_overlap(&self) -> Result<(), RunError> {
+    pub(crate) fn check_overlap(&mut self) -> Result<(), RunError> {
         let d = self.deepest;
+        self.peak_overlap = self.peak_overlap.max(d.ratio);
         if d.ratio <= self.model.limits.max_overlap {
             return Ok(());
         }

@@ -100,6 +100,8 @@ pub struct CpuBackend<R: Real = f64> {
     steps: u64,
     contacts: usize,
     deepest: Deepest,
+    /// The largest `deepest.ratio` since the start.
+    peak_overlap: f64,
     discharges: Vec<Discharge>,
     /// Mechanical energy may not rise above this (J); lowered as sinks take energy out.
     energy_ceiling: f64,
@@ -205,6 +207,7 @@ impl<R: Real> CpuBackend<R> {
             steps: 0,
             contacts: 0,
             deepest: Deepest::NONE,
+            peak_overlap: 0.0,
             discharges: Vec::new(),
             energy_ceiling: 0.0,
             energy_scale: 0.0,
@@ -250,6 +253,7 @@ impl<R: Real> CpuBackend<R> {
         self.lists.builds = 0;
         self.rebuild_lists();
         self.compute_forces();
+        self.peak_overlap = self.deepest.ratio;
         let g = self.model.gravity.norm();
         self.energy_scale = energy_scale(
             g,
@@ -348,6 +352,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                 kinetic_energy: ps.iter().map(|p| p.kinetic_energy(&self.shapes)).sum(),
                 discharged_count: self.discharges.len(),
                 discharged_mass: self.discharges.iter().fold(0.0, |m, d| m + d.mass),
+                peak_overlap: self.peak_overlap,
             },
             ids: ps.iter().map(|p| p.id).collect(),
             positions: pick(fields.positions, &|p| vec_to_f64(&p.pos)),

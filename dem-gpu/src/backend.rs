@@ -234,6 +234,7 @@ impl Backend for GpuBackend {
                 kinetic_energy: sums[0],
                 discharged_count: self.discharges.len(),
                 discharged_mass: self.discharges.iter().fold(0.0, |m, d| m + d.mass),
+                peak_overlap: f32::from_bits(readback::status(&self.gpu, run).peak_bits) as f64,
             },
             ..State::default()
         };

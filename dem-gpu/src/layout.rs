@@ -130,7 +130,8 @@ pub struct Status {
     /// The lowest id whose springs or wall contacts overflowed.
     pub capacity_id: u32,
     pub discharged: u32,
-    pub _pad: u32,
+    /// The deepest overlap ratio since the start, as f32 bits.
+    pub peak_bits: u32,
 }
 
 /// One particle taken out by a sink.

@@ -1,5 +1,5 @@
 //! `dem-validate`: runs scenes, benchmarks the backends, and (later) runs the
-//! validation suite. Exit codes: 0 done, 1 the run stopped (runaway numerics),
+//! validation suite (`suite`). Exit codes: 0 done, 1 the run stopped (runaway numerics),
 //! 2 bad input (scene file or options).
 
 mod backends;
@@ -8,6 +8,7 @@ mod chart;
 mod compare;
 mod discharge;
 mod run;
+mod suite;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -57,6 +58,11 @@ enum Command {
     /// discharge figures against the spread of several packings (docs/COMPARE.md).
     /// Exit code 1 when a check is out of tolerance.
     Compare(compare::CompareArgs),
+    /// The validation suite: verification against closed forms, the lab hopper study,
+    /// flow patterns, Beverloo's law and a peer code side by side, written as
+    /// docs/validation/REPORT.md with its charts. Resumable: finished cases are kept.
+    /// Exit code 1 when an asserted check fails.
+    Suite(suite::SuiteArgs),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +71,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),
         Command::Compare(args) => compare::compare(args),
+        Command::Suite(args) => suite::suite(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -51,6 +51,9 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Print the summary to standard output (the validation suite runs cases silently).
+    #[arg(skip = true)]
+    pub print_summary: bool,
 }
 
 #[derive(Serialize)]
@@ -66,6 +69,8 @@ struct RunSummary<'a> {
     discharged_mass_kg: f64,
     gate_open_time_s: Option<f64>,
     kinetic_energy_at_gate_j: Option<f64>,
+    /// Deepest overlap of the run, as a fraction of the smaller radius.
+    peak_overlap: f64,
     flow: FlowFigures,
     simulated_time_s: f64,
     steps: u64,
@@ -269,6 +274,12 @@ fn drive(
             record(backend, &mut w, step, true).map_err(write_err)?;
             break;
         }
+        if after.particles == 0 {
+            // Nothing is left to simulate.
+            status = "finished: every particle discharged".into();
+            record(backend, &mut w, step, true).map_err(write_err)?;
+            break;
+        }
         record(backend, &mut w, step, false).map_err(write_err)?;
         bar.set_position(step);
         bar.set_message(format!(
@@ -294,6 +305,7 @@ fn drive(
         discharged_mass_kg: end.discharged_mass,
         gate_open_time_s: model.gate_open_time,
         kinetic_energy_at_gate_j: ke_at_gate,
+        peak_overlap: end.peak_overlap,
         flow,
         simulated_time_s: end.time,
         steps: end.steps,
@@ -305,7 +317,9 @@ fn drive(
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(out.join("summary.json"), &json)
         .map_err(|e| io_failure(&out.join("summary.json"), e))?;
-    print_summary(&summary);
+    if args.print_summary {
+        print_summary(&summary);
+    }
 
     let curve: Vec<(f64, f64)> = {
         let mut m = 0.0;
@@ -325,7 +339,7 @@ fn drive(
     )
     .map_err(|e| Failure::Stopped(format!("{}: chart not written: {e}", svg.display())))?;
     eprintln!("wrote {}", out.display());
-    if status == "finished" {
+    if status.starts_with("finished") {
         Ok(())
     } else {
         Err(Failure::Stopped(format!(
@@ -358,6 +372,10 @@ fn print_summary(s: &RunSummary) {
             ke
         );
     }
+    println!(
+        "peak overlap     {:.2} % of the smaller radius",
+        100.0 * s.peak_overlap
+    );
     println!(
         "discharged       {} particles, {:.4e} kg of {:.4e} kg",
         s.discharged_count, s.discharged_mass_kg, s.fill_mass_kg

@@ -100,7 +100,8 @@ struct Status {
     // The lowest id of a particle whose springs or wall contacts overflowed.
     capacity_id: atomic<u32>,
     discharged: atomic<u32>,
-    _pad: u32,
+    // The deepest overlap ratio since the start (f32 bits, as overlap_bits).
+    peak_bits: atomic<u32>,
 }
 
 struct Discharge {

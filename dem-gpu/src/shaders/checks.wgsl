@@ -21,6 +21,11 @@ fn flag_non_finite(id: u32) {
 // An overlap beyond the limit: the deepest ratio is reported (as u32 bits:
 // positive f32s order as their bits do).
 fn check_overlap(f: Force) {
+    // The running peak: a plain load first, so the atomic runs only when the
+    // peak actually rises (rarely, once a bed has settled).
+    if (f.ratio > bitcast<f32>(atomicLoad(&status.peak_bits))) {
+        atomicMax(&status.peak_bits, bitcast<u32>(f.ratio));
+    }
     if (f.ratio > params.max_overlap) {
         atomicMax(&status.overlap_bits, bitcast<u32>(f.ratio));
         fail(2u);

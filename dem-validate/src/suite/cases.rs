@@ -1,0 +1,245 @@
+//! Scene runs of the suite: each case is a scene written into its own folder
+//! and run there by `dem-validate run` (trajectories on), so a case's files are
+//! those of any run. A folder whose scene is unchanged and whose summary is
+//! written is a finished case and is kept; the rest run in parallel, the
+//! costliest first, one thread each.
+
+use super::Ctx;
+use crate::run::{self, RunArgs};
+use crate::{BackendChoice, Failure, Precision};
+use dem_core::scene::Scene;
+use dem_core::Discharge;
+use std::collections::BTreeMap;
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// One scene run the suite needs.
+pub struct Case {
+    /// Folder under the work folder, e.g. "hopper/dodecahedra-60-p1".
+    pub name: String,
+    pub scene: Scene,
+    /// Where the scene comes from, for the report: a file and what was changed.
+    pub origin: String,
+    /// Relative cost, to start the longest runs first.
+    pub cost: f64,
+}
+
+/// A case's results on disk.
+pub struct Finished {
+    pub name: String,
+    pub dir: PathBuf,
+    pub origin: String,
+    /// The run's summary.json.
+    pub summary: serde_json::Value,
+    pub wall_s: f64,
+}
+
+pub type Runs = BTreeMap<String, Finished>;
+
+impl Finished {
+    pub fn status(&self) -> &str {
+        self.summary["status"].as_str().unwrap_or("unknown")
+    }
+
+    pub fn number(&self, path: &[&str]) -> Option<f64> {
+        let mut v = &self.summary;
+        for k in path {
+            v = &v[*k];
+        }
+        v.as_f64()
+    }
+
+    /// The discharges (time, id, mass), in order.
+    pub fn discharges(&self) -> Result<Vec<Discharge>, Failure> {
+        let path = self.dir.join("discharge_events.csv");
+        let mut out = Vec::new();
+        for (k, line) in lines(&path)?.into_iter().enumerate().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            let parse = || -> Option<Discharge> {
+                Some(Discharge {
+                    time: f.first()?.parse().ok()?,
+                    id: f.get(1)?.parse().ok()?,
+                    mass: f.get(2)?.parse().ok()?,
+                })
+            };
+            out.push(parse().ok_or_else(|| bad_line(&path, k))?);
+        }
+        Ok(out)
+    }
+
+    /// The particles' positions at each trace time.
+    pub fn snapshots(&self) -> Result<Vec<Snapshot>, Failure> {
+        let path = self.dir.join("trace.csv");
+        let mut out: Vec<Snapshot> = Vec::new();
+        for (k, line) in lines(&path)?.into_iter().enumerate().skip(1) {
+            let f: Vec<&str> = line.splitn(6, ',').collect();
+            let parse = || -> Option<(f64, u32, [f64; 3])> {
+                Some((
+                    f.first()?.parse().ok()?,
+                    f.get(1)?.parse().ok()?,
+                    [
+                        f.get(2)?.parse().ok()?,
+                        f.get(3)?.parse().ok()?,
+                        f.get(4)?.parse().ok()?,
+                    ],
+                ))
+            };
+            let (t, id, p) = parse().ok_or_else(|| bad_line(&path, k))?;
+            match out.last_mut() {
+                Some(s) if s.time == t => {
+                    s.ids.push(id);
+                    s.positions.push(p);
+                }
+                _ => out.push(Snapshot {
+                    time: t,
+                    ids: vec![id],
+                    positions: vec![p],
+                }),
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// Every particle's position at one time.
+pub struct Snapshot {
+    pub time: f64,
+    pub ids: Vec<u32>,
+    pub positions: Vec<[f64; 3]>,
+}
+
+fn lines(path: &Path) -> Result<Vec<String>, Failure> {
+    let file = std::fs::File::open(path).map_err(|e| {
+        Failure::Stopped(format!(
+            "{}: cannot read: {e}\n  fix: delete the case folder and run the suite again",
+            path.display()
+        ))
+    })?;
+    std::io::BufReader::new(file)
+        .lines()
+        .collect::<Result<_, _>>()
+        .map_err(|e| Failure::Stopped(format!("{}: cannot read: {e}", path.display())))
+}
+
+fn bad_line(path: &Path, k: usize) -> Failure {
+    Failure::Stopped(format!(
+        "{}: line {} is not a record of a run\n  fix: delete {} and run the suite again",
+        path.display(),
+        k + 1,
+        path.parent().unwrap_or(path).display()
+    ))
+}
+
+fn scene_text(scene: &Scene) -> String {
+    ron::ser::to_string_pretty(scene, ron::ser::PrettyConfig::default())
+        .expect("a scene serialises")
+}
+
+fn load(dir: &Path, case: &Case) -> Option<Finished> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let summary: serde_json::Value = serde_json::from_str(&text).ok()?;
+    Some(Finished {
+        name: case.name.clone(),
+        dir: dir.to_path_buf(),
+        origin: case.origin.clone(),
+        wall_s: summary["wall_time_s"].as_f64().unwrap_or(0.0),
+        summary,
+    })
+}
+
+/// Runs the cases not yet finished and returns all of them.
+pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
+    let mut runs = Runs::new();
+    let mut todo = Vec::new();
+    for case in cases.drain(..) {
+        let dir = ctx.work.join(&case.name);
+        let text = scene_text(&case.scene);
+        let same = std::fs::read_to_string(dir.join("scene.ron")).is_ok_and(|t| t == text);
+        match load(&dir, &case).filter(|_| same) {
+            Some(done) => {
+                runs.insert(case.name.clone(), done);
+            }
+            None => {
+                std::fs::create_dir_all(&dir).map_err(|e| crate::io_failure(&dir, e))?;
+                let _ = std::fs::remove_file(dir.join("summary.json"));
+                let path = dir.join("scene.ron");
+                std::fs::write(&path, text).map_err(|e| crate::io_failure(&path, e))?;
+                todo.push((case, dir));
+            }
+        }
+    }
+    if todo.is_empty() {
+        return Ok(runs);
+    }
+    todo.sort_by(|a, b| b.0.cost.total_cmp(&a.0.cost));
+    eprintln!(
+        "suite: {} finished case(s) kept, {} to run, {} at once",
+        runs.len(),
+        todo.len(),
+        ctx.jobs
+    );
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    let started = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..ctx.jobs.min(todo.len()) {
+            s.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some((case, dir)) = todo.get(k) else {
+                    break;
+                };
+                let t0 = Instant::now();
+                let outcome = run_one(dir);
+                eprintln!(
+                    "suite: [{}/{}] {} {} in {:.0} s ({:.0} s since start)",
+                    k + 1,
+                    todo.len(),
+                    case.name,
+                    match &outcome {
+                        Ok(()) => "finished".to_string(),
+                        Err(Failure::Stopped(_)) => "stopped (see its summary.json)".into(),
+                        Err(Failure::BadInput(m)) => format!("refused: {m}"),
+                    },
+                    t0.elapsed().as_secs_f64(),
+                    started.elapsed().as_secs_f64()
+                );
+                results.lock().expect("no panics").push((k, outcome));
+            });
+        }
+    });
+    for (k, outcome) in results.into_inner().expect("no panics") {
+        let (case, dir) = &todo[k];
+        if let Err(Failure::BadInput(m)) = outcome {
+            return Err(Failure::BadInput(format!("suite case {}: {m}", case.name)));
+        }
+        // A run that stopped still wrote its summary, which says why.
+        let done = load(dir, case).ok_or_else(|| {
+            Failure::Stopped(format!(
+                "suite case {}: no summary.json in {}",
+                case.name,
+                dir.display()
+            ))
+        })?;
+        runs.insert(case.name.clone(), done);
+    }
+    Ok(runs)
+}
+
+fn run_one(dir: &Path) -> Result<(), Failure> {
+    run::run(RunArgs {
+        scene: Some(dir.join("scene.ron")),
+        out: Some(dir.to_path_buf()),
+        until: None,
+        threads: 1,
+        backend: BackendChoice::Cpu,
+        precision: Some(Precision::F64),
+        pairs_once: false,
+        trace: true,
+        skin: dem_cpu::DEFAULT_SKIN,
+        quiet: true,
+        print_summary: false,
+    })
+}

@@ -1,0 +1,158 @@
+//! `dem-validate suite`: the validation report. Each study says which scene
+//! runs it needs (cases) and turns their results into a report section; the
+//! suite runs every case once, in parallel (one case per core, each on one
+//! thread: the CPU backend gives the same bits for any thread count), keeps
+//! finished cases so that an interrupted suite resumes where it stopped, and
+//! writes REPORT.md with its charts. `--quick` is the reduced form CI runs: it
+//! also compares the figures with a stored baseline (`baseline.rs`).
+
+mod baseline;
+mod cases;
+mod report;
+
+pub use cases::{Case, Finished, Runs};
+pub use report::{Check, Metric, Section};
+
+use crate::Failure;
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct SuiteArgs {
+    /// The reduced suite (fewer particles, one packing, shorter runs) that CI runs
+    /// and checks against the stored baseline.
+    #[arg(long)]
+    pub quick: bool,
+    /// Where the report and its charts go
+    /// [default: docs/validation, or out/validation-quick with --quick].
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Where the case runs go; finished cases found there are kept
+    /// [default: out/validation/full or out/validation/quick].
+    #[arg(long)]
+    pub work: Option<PathBuf>,
+    /// Cases run at once [default: one per core].
+    #[arg(long, default_value_t = 0)]
+    pub jobs: usize,
+    /// Only these studies (comma-separated: verification, hopper, beverloo).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
+    /// Packings (fill seeds) per hopper case [default: 3, or 1 with --quick].
+    #[arg(long)]
+    pub packings: Option<u32>,
+    /// The quick suite's baseline file.
+    #[arg(long, default_value = "data/validation/quick-baseline.json")]
+    pub baseline: PathBuf,
+    /// Write the baseline from this run instead of checking against it (run with
+    /// --quick --packings 3: the spread of the packings sets the tolerances).
+    #[arg(long)]
+    pub write_baseline: bool,
+}
+
+/// What every study sees.
+pub struct Ctx {
+    pub quick: bool,
+    /// Folder of REPORT.md; figures are written beside it.
+    pub report: PathBuf,
+    pub work: PathBuf,
+    pub jobs: usize,
+    pub packings: u32,
+}
+
+/// One part of the report.
+pub trait Study {
+    /// Its name for `--only`.
+    fn name(&self) -> &'static str;
+    /// The scene runs it needs (none for in-process checks).
+    fn cases(&self, ctx: &Ctx) -> Result<Vec<Case>, Failure>;
+    /// Its section, from the finished runs.
+    fn analyse(&self, ctx: &Ctx, runs: &Runs) -> Result<Section, Failure>;
+}
+
+fn studies() -> Vec<Box<dyn Study>> {
+    vec![]
+}
+
+pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
+    let started = Instant::now();
+    let mode = if args.quick { "quick" } else { "full" };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let ctx = Ctx {
+        quick: args.quick,
+        report: args.report.clone().unwrap_or_else(|| {
+            if args.quick {
+                PathBuf::from("out/validation-quick")
+            } else {
+                PathBuf::from("docs/validation")
+            }
+        }),
+        work: args
+            .work
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("out/validation").join(mode)),
+        jobs: if args.jobs == 0 { cores } else { args.jobs },
+        packings: args.packings.unwrap_or(if args.quick { 1 } else { 3 }),
+    };
+    if ctx.packings == 0 {
+        return Err(Failure::BadInput(
+            "--packings 0: give at least one packing per case".into(),
+        ));
+    }
+    let all = studies();
+    for name in &args.only {
+        if !all.iter().any(|s| s.name() == name) {
+            let known: Vec<_> = all.iter().map(|s| s.name()).collect();
+            return Err(Failure::BadInput(format!(
+                "--only {name}: no such study; choose from {}",
+                known.join(", ")
+            )));
+        }
+    }
+    let chosen: Vec<&dyn Study> = all
+        .iter()
+        .map(|s| s.as_ref())
+        .filter(|s| args.only.is_empty() || args.only.iter().any(|n| n == s.name()))
+        .collect();
+    std::fs::create_dir_all(&ctx.report).map_err(|e| crate::io_failure(&ctx.report, e))?;
+
+    let mut wanted = Vec::new();
+    for s in &chosen {
+        wanted.extend(s.cases(&ctx)?);
+    }
+    let runs = cases::run_all(&ctx, wanted)?;
+    let mut sections = Vec::new();
+    for s in &chosen {
+        eprintln!("suite: analysing {}", s.name());
+        sections.push(s.analyse(&ctx, &runs)?);
+    }
+    let baseline = if args.quick {
+        Some(if args.write_baseline {
+            baseline::write(&args.baseline, &sections, ctx.packings)?
+        } else {
+            baseline::check(&args.baseline, &sections)?
+        })
+    } else {
+        None
+    };
+    let wall = started.elapsed().as_secs_f64();
+    let path = report::write(&ctx, &sections, baseline.as_ref(), &runs, wall)?;
+    let failed: Vec<String> = sections
+        .iter()
+        .flat_map(|s| s.checks.iter())
+        .chain(baseline.iter().flat_map(|b| b.checks.iter()))
+        .filter(|c| c.asserted && !c.passed)
+        .map(|c| c.name.clone())
+        .collect();
+    eprintln!("suite: wrote {} ({wall:.0} s)", path.display());
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::Stopped(format!(
+            "{} check(s) failed: {}\n  see {}",
+            failed.len(),
+            failed.join("; "),
+            path.display()
+        )))
+    }
+}

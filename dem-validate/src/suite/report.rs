@@ -1,0 +1,167 @@
+//! The report's pieces and REPORT.md itself: a header that says what made it
+//! (command, machine, wall time), the checks at a glance, then each study's
+//! section as it wrote it.
+
+use super::baseline::BaselineResult;
+use super::{Ctx, Runs};
+use crate::Failure;
+use std::fmt::Write;
+use std::path::PathBuf;
+
+/// One part of the report, as a study wrote it.
+pub struct Section {
+    pub title: String,
+    /// Markdown; figures are linked by file name (they sit beside REPORT.md).
+    pub body: String,
+    pub checks: Vec<Check>,
+    /// Figures the quick suite compares with its baseline.
+    pub metrics: Vec<Metric>,
+}
+
+/// An expected value against the obtained one.
+#[derive(Clone, Debug)]
+pub struct Check {
+    pub name: String,
+    pub expected: String,
+    pub obtained: String,
+    pub passed: bool,
+    /// A failed asserted check fails the suite; the others are reported only.
+    pub asserted: bool,
+}
+
+impl Check {
+    pub fn assert(
+        name: impl Into<String>,
+        expected: String,
+        obtained: String,
+        passed: bool,
+    ) -> Check {
+        Check {
+            name: name.into(),
+            expected,
+            obtained,
+            passed,
+            asserted: true,
+        }
+    }
+
+    pub fn report(
+        name: impl Into<String>,
+        expected: String,
+        obtained: String,
+        passed: bool,
+    ) -> Check {
+        Check {
+            asserted: false,
+            ..Check::assert(name, expected, obtained, passed)
+        }
+    }
+
+    pub fn verdict(&self) -> &'static str {
+        match (self.passed, self.asserted) {
+            (true, _) => "pass",
+            (false, true) => "**FAIL**",
+            (false, false) => "not reproduced",
+        }
+    }
+}
+
+/// A figure of one packing (fill seed) that the quick baseline guards.
+#[derive(Clone, Debug)]
+pub struct Metric {
+    /// Stable across runs, e.g. "hopper/dodecahedra-60/rate_kg_s".
+    pub key: String,
+    pub packing: u32,
+    pub value: f64,
+}
+
+/// A markdown table of checks.
+pub fn check_table(checks: &[Check]) -> String {
+    let mut s = String::from("| check | expected | obtained | verdict |\n|---|---|---|---|\n");
+    for c in checks {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            c.name,
+            c.expected,
+            c.obtained,
+            c.verdict()
+        );
+    }
+    s
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|m| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    format!("{cores} cores ({cpu}), {}", std::env::consts::OS)
+}
+
+pub fn write(
+    ctx: &Ctx,
+    sections: &[Section],
+    baseline: Option<&BaselineResult>,
+    runs: &Runs,
+    wall: f64,
+) -> Result<PathBuf, Failure> {
+    let mut md = String::new();
+    let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
+    let case_cpu: f64 = runs.values().map(|r| r.wall_s).sum();
+    let _ = writeln!(
+        md,
+        "# Validation report{}\n\n\
+         Made by `dem-validate {command}` (`cargo run --release -p dem-validate -- {command}`).\n\n\
+         - Machine: {}.\n\
+         - Wall time of this invocation: {:.0} s; the {} scene runs took {:.0} s of one core each in all \
+         (finished runs found in `{}` are kept, so a resumed suite reuses them).\n\
+         - Scene runs: the CPU reference backend in f64, one thread per run, {} runs at once.\n",
+        if ctx.quick { " (quick form)" } else { "" },
+        machine(),
+        wall,
+        runs.len(),
+        case_cpu,
+        ctx.work.display(),
+        ctx.jobs,
+    );
+    let all: Vec<&Check> = sections.iter().flat_map(|s| s.checks.iter()).collect();
+    let passed = all.iter().filter(|c| c.passed).count();
+    let failed: Vec<&&Check> = all.iter().filter(|c| !c.passed).collect();
+    let _ = writeln!(
+        md,
+        "## At a glance\n\n{passed} of {} checks pass.{}\n",
+        all.len(),
+        if failed.is_empty() {
+            String::new()
+        } else {
+            let mut s = String::from(" Not passed:\n");
+            for c in failed {
+                let _ = write!(
+                    s,
+                    "\n- {} ({}): expected {}, obtained {}.",
+                    c.name,
+                    c.verdict(),
+                    c.expected,
+                    c.obtained
+                );
+            }
+            s
+        }
+    );
+    if let Some(b) = baseline {
+        let _ = writeln!(md, "{}\n", b.markdown);
+    }
+    for s in sections {
+        let _ = writeln!(md, "## {}\n\n{}\n", s.title, s.body.trim_end());
+    }
+    let path = ctx.report.join("REPORT.md");
+    std::fs::write(&path, md).map_err(|e| crate::io_failure(&path, e))?;
+    Ok(path)
+}
