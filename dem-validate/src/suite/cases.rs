@@ -29,9 +29,7 @@ pub struct Case {
 
 /// A case's results on disk.
 pub struct Finished {
-    pub name: String,
     pub dir: PathBuf,
-    pub origin: String,
     /// The run's summary.json.
     pub summary: serde_json::Value,
     pub wall_s: f64,
@@ -138,13 +136,11 @@ fn scene_text(scene: &Scene) -> String {
         .expect("a scene serialises")
 }
 
-fn load(dir: &Path, case: &Case) -> Option<Finished> {
+fn load(dir: &Path) -> Option<Finished> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: serde_json::Value = serde_json::from_str(&text).ok()?;
     Some(Finished {
-        name: case.name.clone(),
         dir: dir.to_path_buf(),
-        origin: case.origin.clone(),
         wall_s: summary["wall_time_s"].as_f64().unwrap_or(0.0),
         summary,
     })
@@ -158,7 +154,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
         let dir = ctx.work.join(&case.name);
         let text = scene_text(&case.scene);
         let same = std::fs::read_to_string(dir.join("scene.ron")).is_ok_and(|t| t == text);
-        match load(&dir, &case).filter(|_| same) {
+        match load(&dir).filter(|_| same) {
             Some(done) => {
                 runs.insert(case.name.clone(), done);
             }
@@ -216,7 +212,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
             return Err(Failure::BadInput(format!("suite case {}: {m}", case.name)));
         }
         // A run that stopped still wrote its summary, which says why.
-        let done = load(dir, case).ok_or_else(|| {
+        let done = load(dir).ok_or_else(|| {
             Failure::Stopped(format!(
                 "suite case {}: no summary.json in {}",
                 case.name,

@@ -8,6 +8,8 @@
 
 mod baseline;
 mod cases;
+mod flow_pattern;
+mod hopper;
 mod report;
 
 pub use cases::{Case, Finished, Runs};
@@ -71,7 +73,7 @@ pub trait Study {
 }
 
 fn studies() -> Vec<Box<dyn Study>> {
-    vec![]
+    vec![Box::new(hopper::HopperStudy)]
 }
 
 pub fn suite(args: SuiteArgs) -> Result<(), Failure> {

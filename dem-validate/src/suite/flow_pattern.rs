@@ -1,0 +1,389 @@
+//! Flow pattern, arching and intermittency of one hopper run, made
+//! quantitative. Particles are tagged at the gate opening by initial layer
+//! (six layers of equal count, bottom to top) and by lateral place
+//! (xi = |x - axis| / local half-width: "axis" xi < 1/3, "wall" xi > 2/3).
+//!
+//! Criterion (stated in the report): a run is **funnel flow** when the bottom
+//! layer's wall particles leave (median) after the top layer's axis particles
+//! or never (a stagnant zone: last in, first out); otherwise **mass flow**
+//! (first in, first out, the whole bed moving).
+//!
+//! Intermittency: the discharge counted in windows of `WINDOW` s over the
+//! steady part (20 to 80 % of the discharged mass), its coefficient of
+//! variation, and stoppages: gaps between discharges longer than `STOPPAGE` s
+//! before 90 % of the final discharge (arches that form and break).
+
+use super::cases::Snapshot;
+use dem_core::scene::HopperSpec;
+use dem_core::Discharge;
+use std::collections::HashMap;
+
+pub const LAYERS: usize = 6;
+pub const WINDOW: f64 = 0.05;
+/// About 70 mean intervals of the lab hopper's stream (1400 p/s): a steady
+/// random stream practically never pauses this long.
+pub const STOPPAGE: f64 = 0.05;
+
+/// The slot hopper's outline in the x-z plane.
+#[derive(Clone, Copy, Debug)]
+pub struct Outline {
+    pub width: f64,
+    pub outlet_width: f64,
+    pub outlet_height: f64,
+    pub floor_rise: f64,
+}
+
+impl Outline {
+    pub fn of(h: &HopperSpec) -> Outline {
+        Outline {
+            width: h.width,
+            outlet_width: h.outlet_width,
+            outlet_height: h.outlet_height,
+            floor_rise: h.floor_rise(),
+        }
+    }
+
+    pub fn axis(&self) -> f64 {
+        0.5 * self.width
+    }
+
+    /// Half the free width at height z (the floors narrow it to the outlet).
+    pub fn half_width_at(&self, z: f64) -> f64 {
+        let (half, slot) = (0.5 * self.width, 0.5 * self.outlet_width);
+        if self.floor_rise <= 0.0 {
+            return half;
+        }
+        let up = (z - self.outlet_height).clamp(0.0, self.floor_rise);
+        slot + (half - slot) * up / self.floor_rise
+    }
+
+    /// The walls as polylines (x, z), for pictures.
+    pub fn polylines(&self, top: f64) -> Vec<Vec<(f64, f64)>> {
+        let (w, zo, r) = (self.width, self.outlet_height, self.floor_rise);
+        let left = 0.5 * (w - self.outlet_width);
+        vec![
+            vec![(0.0, top), (0.0, zo + r), (left, zo)],
+            vec![(w - left, zo), (w, zo + r), (w, top)],
+        ]
+    }
+}
+
+/// Median discharge times (s after the gate) of one layer.
+#[derive(Clone, Debug)]
+pub struct LayerTimes {
+    pub all: Option<f64>,
+    pub axis: Option<f64>,
+    pub wall: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlowClass {
+    Mass,
+    Funnel,
+}
+
+impl FlowClass {
+    pub fn label(self) -> &'static str {
+        match self {
+            FlowClass::Mass => "mass flow",
+            FlowClass::Funnel => "funnel flow",
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Pattern {
+    /// Bottom to top.
+    pub layers: Vec<LayerTimes>,
+    pub class: FlowClass,
+    /// Fraction of the fill that never left and moved less than one diameter
+    /// between the gate and the end: the stagnant zone.
+    pub stagnant_fraction: f64,
+    /// Each particle's layer (for pictures).
+    pub layer_of: HashMap<u32, usize>,
+}
+
+/// The median of times where `None` (never discharged) counts as later than any.
+fn median(mut times: Vec<Option<f64>>) -> Option<f64> {
+    if times.is_empty() {
+        return None;
+    }
+    times.sort_by(|a, b| match (a, b) {
+        (Some(x), Some(y)) => x.total_cmp(y),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => std::cmp::Ordering::Equal,
+    });
+    times[(times.len() - 1) / 2]
+}
+
+pub fn pattern(
+    outline: &Outline,
+    at_gate: &Snapshot,
+    at_end: &Snapshot,
+    discharges: &[Discharge],
+    gate: f64,
+    diameter: f64,
+) -> Pattern {
+    let left: HashMap<u32, f64> = discharges.iter().map(|d| (d.id, d.time - gate)).collect();
+    let end_pos: HashMap<u32, [f64; 3]> = at_end
+        .ids
+        .iter()
+        .copied()
+        .zip(at_end.positions.iter().copied())
+        .collect();
+    let mut order: Vec<usize> = (0..at_gate.ids.len()).collect();
+    order.sort_by(|&a, &b| at_gate.positions[a][2].total_cmp(&at_gate.positions[b][2]));
+    let n = order.len();
+    let mut layer_of = HashMap::new();
+    let mut groups = vec![(Vec::new(), Vec::new(), Vec::new()); LAYERS];
+    let mut stagnant = 0usize;
+    for (rank, &k) in order.iter().enumerate() {
+        let layer = (rank * LAYERS / n.max(1)).min(LAYERS - 1);
+        let (id, p) = (at_gate.ids[k], at_gate.positions[k]);
+        layer_of.insert(id, layer);
+        let t = left.get(&id).copied();
+        let xi = (p[0] - outline.axis()).abs() / outline.half_width_at(p[2]).max(1e-12);
+        let g = &mut groups[layer];
+        g.0.push(t);
+        if xi < 1.0 / 3.0 {
+            g.1.push(t);
+        } else if xi > 2.0 / 3.0 {
+            g.2.push(t);
+        }
+        if t.is_none() {
+            if let Some(q) = end_pos.get(&id) {
+                let moved =
+                    ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                if moved < diameter {
+                    stagnant += 1;
+                }
+            }
+        }
+    }
+    let layers: Vec<LayerTimes> = groups
+        .into_iter()
+        .map(|(all, axis, wall)| LayerTimes {
+            all: median(all),
+            axis: median(axis),
+            wall: median(wall),
+        })
+        .collect();
+    let bottom_wall = layers.first().and_then(|l| l.wall);
+    let top_axis = layers.last().and_then(|l| l.axis);
+    let class = match (bottom_wall, top_axis) {
+        (None, _) => FlowClass::Funnel,
+        (Some(w), Some(a)) if w > a => FlowClass::Funnel,
+        _ => FlowClass::Mass,
+    };
+    Pattern {
+        layers,
+        class,
+        stagnant_fraction: stagnant as f64 / n.max(1) as f64,
+        layer_of,
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Intermittency {
+    /// Coefficient of variation of the windowed rate.
+    pub cv: f64,
+    /// A Poisson stream of the same mean rate would have this CV.
+    pub poisson_cv: f64,
+    pub stoppages: usize,
+    pub longest_gap: f64,
+}
+
+pub fn intermittency(discharges: &[Discharge], gate: f64) -> Intermittency {
+    let n = discharges.len();
+    if n < 20 {
+        return Intermittency::default();
+    }
+    let (lo, hi) = (discharges[n / 5].time, discharges[(4 * n) / 5].time);
+    let windows = ((hi - lo) / WINDOW).floor() as usize;
+    let mut counts = vec![0usize; windows.max(1)];
+    for d in discharges.iter().filter(|d| d.time >= lo) {
+        let k = ((d.time - lo) / WINDOW) as usize;
+        if k < windows {
+            counts[k] += 1;
+        }
+    }
+    let m = counts.iter().sum::<usize>() as f64 / counts.len() as f64;
+    let var = counts.iter().map(|&c| (c as f64 - m).powi(2)).sum::<f64>()
+        / (counts.len().max(2) - 1) as f64;
+    let until = discharges[(9 * n) / 10].time;
+    let mut stoppages = 0;
+    let mut longest: f64 = 0.0;
+    let mut prev = gate;
+    for d in discharges.iter().take_while(|d| d.time <= until) {
+        let gap = d.time - prev;
+        if prev > gate && gap > STOPPAGE {
+            stoppages += 1;
+        }
+        if prev > gate {
+            longest = longest.max(gap);
+        }
+        prev = d.time;
+    }
+    Intermittency {
+        cv: if m > 0.0 { var.sqrt() / m } else { 0.0 },
+        poisson_cv: if m > 0.0 { 1.0 / m.sqrt() } else { 0.0 },
+        stoppages,
+        longest_gap: longest,
+    }
+}
+
+/// Colours of the layers, bottom to top (alternating light and dark, like the
+/// coloured layers of the paper's Figure 5).
+const COLOURS: [(u8, u8, u8); LAYERS] = [
+    (31, 119, 180),
+    (255, 200, 40),
+    (214, 39, 40),
+    (120, 200, 120),
+    (100, 60, 160),
+    (255, 140, 20),
+];
+
+/// A front view through the depth, one panel per snapshot, particles
+/// coloured by their initial layer, written as PNG.
+pub fn picture(
+    path: &std::path::Path,
+    outline: &Outline,
+    panels: &[&Snapshot],
+    layer_of: &HashMap<u32, usize>,
+    radius: f64,
+    top: f64,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    const SCALE: f64 = 1800.0; // pixels per metre
+    const GAP: u32 = 16;
+    let (x0, x1) = (-0.005, outline.width + 0.005);
+    let (z0, z1) = (outline.outlet_height - 0.03, top);
+    let pw = ((x1 - x0) * SCALE) as u32;
+    let ph = ((z1 - z0) * SCALE) as u32;
+    let n = panels.len() as u32;
+    let (w, h) = (n * pw + (n + 1) * GAP, ph + 2 * GAP);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        for (k, snap) in panels.iter().enumerate() {
+            let left = GAP + k as u32 * (pw + GAP);
+            let area = root.margin(GAP, GAP, left, w - left - pw);
+            let mut chart = ChartBuilder::on(&area)
+                .build_cartesian_2d(x0..x1, z0..z1)
+                .map_err(|e| e.to_string())?;
+            // Back to front: the particles nearest the viewer (small y) are drawn last.
+            let mut order: Vec<usize> = (0..snap.ids.len()).collect();
+            order.sort_by(|&a, &b| snap.positions[b][1].total_cmp(&snap.positions[a][1]));
+            let px = ((radius * SCALE).round() as i32).max(1);
+            chart
+                .draw_series(order.into_iter().filter_map(|i| {
+                    let p = snap.positions[i];
+                    let layer = *layer_of.get(&snap.ids[i])?;
+                    let (r, g, b) = COLOURS[layer];
+                    // Depth cue: particles at the back are drawn a little darker.
+                    let shade = 1.0 - 0.35 * (p[1] / 0.05).clamp(0.0, 1.0);
+                    let c = RGBColor(
+                        (r as f64 * shade) as u8,
+                        (g as f64 * shade) as u8,
+                        (b as f64 * shade) as u8,
+                    );
+                    Some(Circle::new((p[0], p[2]), px, c.filled()))
+                }))
+                .map_err(|e| e.to_string())?;
+            for line in outline.polylines(top) {
+                chart
+                    .draw_series(LineSeries::new(line, BLACK.stroke_width(3)))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()
+        .and_then(|mut wr| wr.write_image_data(&buf))
+        .map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outline() -> Outline {
+        Outline {
+            width: 0.14,
+            outlet_width: 0.04,
+            outlet_height: 0.3,
+            floor_rise: 0.0289,
+        }
+    }
+
+    fn bed(n: usize) -> Snapshot {
+        // A bed of n particles on a grid across the width, rising in z.
+        let mut s = Snapshot {
+            time: 0.6,
+            ids: Vec::new(),
+            positions: Vec::new(),
+        };
+        for k in 0..n {
+            s.ids.push(k as u32);
+            let x = 0.005 + 0.13 * ((k % 10) as f64 / 9.0);
+            s.positions.push([x, 0.025, 0.34 + 0.01 * (k / 10) as f64]);
+        }
+        s
+    }
+
+    #[test]
+    fn first_in_first_out_is_mass_flow_and_a_stagnant_side_is_funnel_flow() {
+        let gate = 0.6;
+        let s = bed(600);
+        // Mass flow: particles leave in order of height.
+        let fifo: Vec<Discharge> = (0..600)
+            .map(|k| Discharge {
+                time: gate + 0.001 * k as f64,
+                id: k,
+                mass: 1e-3,
+            })
+            .collect();
+        let p = pattern(&outline(), &s, &s, &fifo, gate, 0.008);
+        assert_eq!(p.class, FlowClass::Mass);
+        assert!(p.layers.windows(2).all(|w| w[0].all < w[1].all));
+        // Funnel flow: only the central columns leave, top first.
+        let central: Vec<Discharge> = (0..600u32)
+            .rev()
+            .filter(|k| (3..7).contains(&(k % 10)))
+            .enumerate()
+            .map(|(j, k)| Discharge {
+                time: gate + 0.001 * j as f64,
+                id: k,
+                mass: 1e-3,
+            })
+            .collect();
+        let p = pattern(&outline(), &s, &s, &central, gate, 0.008);
+        assert_eq!(p.class, FlowClass::Funnel);
+        assert!((p.stagnant_fraction - 0.6).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_steady_stream_has_no_stoppages_and_a_pause_is_one() {
+        let mut d: Vec<Discharge> = (0..1000)
+            .map(|k| Discharge {
+                time: 1.0 + 0.001 * k as f64,
+                id: k,
+                mass: 1e-3,
+            })
+            .collect();
+        let i = intermittency(&d, 1.0);
+        assert_eq!(i.stoppages, 0);
+        assert!(i.cv < 0.05);
+        for e in d.iter_mut().skip(300) {
+            e.time += 0.2;
+        }
+        let i = intermittency(&d, 1.0);
+        assert_eq!(i.stoppages, 1);
+        assert!((i.longest_gap - 0.201).abs() < 1e-9);
+    }
+}
