@@ -31,6 +31,7 @@ pub mod real;
 pub mod rng;
 pub mod scene;
 pub mod tolerance;
+pub mod verify;
 
 pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
 pub use error::{MachineError, Partner, RunError, SceneError, StartError};

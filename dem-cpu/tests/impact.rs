@@ -12,6 +12,8 @@
 
 mod common;
 use common::*;
+use dem_core::physics::contact_law::NormalModel;
+use dem_core::verify::record_impact;
 use dem_core::Backend;
 
 struct Measured {
@@ -22,49 +24,56 @@ struct Measured {
 
 /// Two spheres approaching head-on at v0 each, or one on a floor at v0.
 fn impact(e: f64, dt: f64, on_wall: bool) -> (Measured, Impact, f64) {
+    impact_with(NormalModel::Linear, e, dt, on_wall)
+}
+
+fn impact_with(normal: NormalModel, e: f64, dt: f64, on_wall: bool) -> (Measured, Impact, f64) {
     let v0 = 0.5;
     let mut s = Setup::new(dt, material(e, 0.0));
-    let gap = 0.0;
+    s.normal = normal;
     let rel_speed = if on_wall {
         s.walls.push(floor());
         s.particles
-            .push(sphere([0.0, 0.0, R + gap], [0.0, 0.0, -v0], [0.0; 3]));
+            .push(sphere([0.0, 0.0, R], [0.0, 0.0, -v0], [0.0; 3]));
         v0
     } else {
         s.particles
-            .push(sphere([-R - gap, 0.0, 0.0], [v0, 0.0, 0.0], [0.0; 3]));
+            .push(sphere([-R, 0.0, 0.0], [v0, 0.0, 0.0], [0.0; 3]));
         s.particles
-            .push(sphere([R + gap, 0.0, 0.0], [-v0, 0.0, 0.0], [0.0; 3]));
+            .push(sphere([R, 0.0, 0.0], [-v0, 0.0, 0.0], [0.0; 3]));
         2.0 * v0
     };
     let m_eff = if on_wall { mass() } else { mass() / 2.0 };
-    let closed = Impact::new(K, m_eff, e);
+    let closed = Impact::for_law(normal, K, m_eff, e);
     let mut b = s.backend();
-    let (mut contact_steps, mut max_overlap) = (0u64, 0.0f64);
     let steps = (2.0 * closed.contact_time() / dt) as u64;
-    for _ in 0..steps {
-        b.step(1).unwrap();
-        let st = motion(&b);
-        let overlap = if on_wall {
-            R - st.positions[0][2]
-        } else {
-            2.0 * R - (st.positions[1][0] - st.positions[0][0])
-        };
-        if st.summary.contacts > 0 {
-            contact_steps += 1;
-        }
-        max_overlap = max_overlap.max(overlap);
-    }
-    let st = motion(&b);
-    let rebound = if on_wall {
-        st.velocities[0][2]
+    let rec = if on_wall {
+        record_impact(
+            &mut b,
+            dt,
+            steps,
+            |st| R - st.positions[0][2],
+            |st| st.velocities[0][2],
+        )
     } else {
-        st.velocities[1][0] - st.velocities[0][0]
+        record_impact(
+            &mut b,
+            dt,
+            steps,
+            |st| 2.0 * R - (st.positions[1][0] - st.positions[0][0]),
+            |st| st.velocities[1][0] - st.velocities[0][0],
+        )
+    }
+    .unwrap();
+    let rebound = if on_wall {
+        rec.end.velocities[0][2]
+    } else {
+        rec.end.velocities[1][0] - rec.end.velocities[0][0]
     };
     let m = Measured {
         restitution: rebound / rel_speed,
-        contact_time: contact_steps as f64 * dt,
-        max_overlap,
+        contact_time: rec.contact_time,
+        max_overlap: rec.max_overlap,
     };
     (m, closed, rel_speed)
 }
@@ -108,13 +117,42 @@ fn impact_on_a_wall_matches_the_closed_form() {
     }
 }
 
-/// First-order bound on the relative restitution error of velocity Verlet with
-/// a linear dashpot: the step in which the contact ends still feels the
-/// dashpot's pull, up to C e v0 for one step (2 z w0 dt relative), and the
-/// half-step velocity lags the damping force by dt / 2 (z w0 dt (1 + e) / e).
-/// docs/PHYSICS.md, "Time step".
 fn restitution_bound(e: f64, c: &Impact, dt: f64) -> f64 {
-    c.zeta * c.w0 * dt * (3.0 + 1.0 / e)
+    c.restitution_bound(e, dt)
+}
+
+#[test]
+fn the_clamped_normal_force_keeps_the_restitution_and_ends_at_t_e() {
+    // F_N = max(0, K delta - C v) with the corrected damping: the material's e to the
+    // first-order bound of the step, and the contact (the normal speed changing) ends at
+    // the force's zero t_e of the closed form (whole steps: two steps of error),
+    // earlier than the linear law's pi / wd.
+    let dt = 2e-7;
+    for on_wall in [false, true] {
+        for e in [0.3, 0.5, 0.8] {
+            let (m, c, v0) = impact_with(NormalModel::ClampedLinear, e, dt, on_wall);
+            let bound = c.restitution_bound(e, dt);
+            assert!(
+                (m.restitution - e).abs() < bound * e,
+                "e = {e}, wall {on_wall}: restitution {} (bound {bound:e})",
+                m.restitution
+            );
+            let te = c.contact_time();
+            assert!(
+                (m.contact_time - te).abs() <= 2.0 * dt,
+                "e = {e}: contact time {} vs t_e {te}",
+                m.contact_time
+            );
+            let linear = Impact::for_law(NormalModel::Linear, K, mass(), e);
+            assert!(te < linear.contact_time());
+            let dmax = c.max_overlap(v0);
+            assert!(
+                (m.max_overlap - dmax).abs() < 2.0 * dt / te * dmax,
+                "max overlap {} vs {dmax}",
+                m.max_overlap
+            );
+        }
+    }
 }
 
 #[test]

@@ -109,7 +109,9 @@ pub struct PairLaw {
     pub two_zeta: f32,
     pub friction: f32,
     pub rolling_friction: f32,
-    pub _pad: [f32; 3],
+    /// The lowest normal force: 0 for the clamped law, f32::MIN for the linear.
+    pub normal_floor: f32,
+    pub _pad: [f32; 2],
 }
 
 /// Failure bits of [`Status::failed`].

@@ -448,7 +448,10 @@ pub(crate) fn pair_laws(model: &Model) -> Vec<PairLaw> {
             two_zeta: l.two_zeta,
             friction: l.friction,
             rolling_friction: l.rolling_friction,
-            _pad: [0.0; 3],
+            // -infinity (the linear law) as the most negative finite f32: shaders
+            // may assume no infinities; the compare never holds for either.
+            normal_floor: l.normal_floor.max(f32::MIN),
+            _pad: [0.0; 2],
         })
         .collect()
 }

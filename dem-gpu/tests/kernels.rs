@@ -177,7 +177,7 @@ fn law(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     let m_eff = inp[k + 7u].w;
     let c = inp[k + 8u];
     let d = inp[k + 9u];
-    let law = ContactLaw(c.x, c.y, c.z, c.w, u32(d.x), d.y, d.z, d.w, inp[k + 10u].x);
+    let law = ContactLaw(c.x, c.y, c.z, c.w, u32(d.x), d.y, d.z, d.w, inp[k + 10u].x, inp[k + 10u].y);
     let f = contact_force(geo, a, b, wall, m_eff, law, inp[k + 11u].xyz);
     let o = i * LAW_OUT;
     outp[o] = vec4<f32>(f.force_on_a, f.normal_force);
@@ -766,6 +766,8 @@ enum LawKind {
     CundallStrack,
     Rolling,
     Patch,
+    /// Stick-slip with the clamped normal force (F_N >= 0).
+    Clamped,
 }
 
 #[derive(Clone, Debug)]
@@ -929,6 +931,11 @@ fn law_case(rng: &mut SplitMix64, kind: LawKind, i: usize) -> LawCase {
             friction: friction as f32,
             tangential,
             rolling_friction: rolling_friction as f32,
+            normal_floor: if kind == LawKind::Clamped {
+                0.0
+            } else {
+                f32::MIN
+            },
             dt: dt as f32,
             inv_dt: (1.0 / dt) as f32,
         },
@@ -945,6 +952,7 @@ fn law_cases() -> Vec<LawCase> {
         LawKind::CundallStrack,
         LawKind::Rolling,
         LawKind::Patch,
+        LawKind::Clamped,
     ] {
         for i in 0..210 {
             out.push(law_case(&mut rng, kind, i));
@@ -978,7 +986,7 @@ fn gpu_law(c: &LawCase) -> [[f32; 4]; LAW_IN] {
         p4(&b.omega, c.m_eff),
         [l.kn, l.cn, l.friction, l.rolling_friction],
         [tangential, kt, ct, l.dt],
-        [l.inv_dt, 0.0, 0.0, 0.0],
+        [l.inv_dt, l.normal_floor, 0.0, 0.0],
         p4(&c.spring, 0.0),
     ]
 }
@@ -1043,7 +1051,14 @@ fn law_model(c: &LawCase) -> LawModel {
     let vb = b.as_ref().map_or(V::zero(), |b| velocity_at(b, point));
     let v_rel = va.sub(vb);
     let vn = v_rel.dot(n);
-    let fn_mag = kn * overlap - cn * vn;
+    let fn_raw = kn * overlap - cn * vn;
+    // The floor: max(F, 0) = -min(-F, 0), within the bound of F (either side of a
+    // tie is within it). The linear law's floor (f32::MIN) never applies.
+    let fn_mag = if l.normal_floor > f32::MIN {
+        -((-fn_raw).min(-x(l.normal_floor)))
+    } else {
+        fn_raw
+    };
     let coulomb = mu * fn_mag.abs();
     let v_t = v_rel.sub(n.scale(vn));
     let mut spring = V::zero();
@@ -1818,6 +1833,10 @@ fn check_law(kind: LawKind, name: &'static str) -> Option<Regimes> {
             // Separating faster than the spring pushes: the dashpot pulls.
             regimes.add("pulling");
         }
+        if c.law.normal_floor == 0.0 && m.normal_force.v == 0.0 && c.geo.overlap > 0.0 {
+            // The clamped law held the force at zero.
+            regimes.add("clamped");
+        }
         let tag = format!(
             "{i} ({} {}, {})",
             c.regime,
@@ -1973,6 +1992,21 @@ fn patch_torque_agrees_with_the_rust_law() {
     r.at_least("twist coulomb", 20);
     r.at_least("twist stops the twist", 20);
     r.at_least("twist none", 10);
+}
+
+#[test]
+fn clamped_normal_force_agrees_with_the_rust_law() {
+    // The stick-slip cases again with the normal force floored at zero: where
+    // the linear dashpot would pull, the force (and so the Coulomb cap) is zero.
+    let Some(r) = check_law(LawKind::Clamped, "clamped") else {
+        return;
+    };
+    r.at_least("clamped", 5);
+    r.at_least("tangential sliding", 30);
+    assert!(
+        !r.0.contains_key("pulling"),
+        "a clamped normal force was negative"
+    );
 }
 
 // ---------------------------------------------------------------------------

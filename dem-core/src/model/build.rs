@@ -127,7 +127,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
             ));
         }
     }
-    let materials = MaterialTable::new(scene.materials.clone())
+    let materials = MaterialTable::with_normal(scene.materials.clone(), scene.contact.normal)
         .map_err(|e| SceneError::new("materials", e.0, "see docs/PHYSICS.md, Coefficients"))?;
 
     // Walls (the hopper's first, then the scene's own).

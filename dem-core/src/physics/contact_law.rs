@@ -95,6 +95,30 @@ impl TangentialModel {
     }
 }
 
+/// The normal force law (a scene chooses one).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NormalModel {
+    /// F_N = K_n delta - C_n v_n as written: the dashpot pulls (F_N < 0) at the
+    /// end of a contact. C_n from the restitution: z = -ln e / sqrt(pi^2 + ln^2 e).
+    #[default]
+    Linear,
+    /// F_N = max(0, K_n delta - C_n v_n): no attraction, the contact ends when the
+    /// force vanishes. The damping is corrected so that the restitution is still
+    /// the material's e (Schwager & Poeschel 2007; `material::clamped_damping_ratio`).
+    ClampedLinear,
+}
+
+impl NormalModel {
+    /// The lowest normal force the law allows: 0 when clamped, -infinity when not
+    /// (so that the clamp is a compare-and-select that changes nothing).
+    pub fn normal_floor(&self) -> f64 {
+        match self {
+            NormalModel::Linear => f64::NEG_INFINITY,
+            NormalModel::ClampedLinear => 0.0,
+        }
+    }
+}
+
 /// Coefficients of one contact, with the pair's effective mass folded in.
 #[derive(Clone, Copy, Debug)]
 pub struct ContactLaw<R: Real> {
@@ -104,6 +128,9 @@ pub struct ContactLaw<R: Real> {
     pub tangential: TangentialLaw<R>,
     /// Rolling resistance mu_r; zero turns it off.
     pub rolling_friction: R,
+    /// F_N is raised to at least this: 0 for the clamped law, -infinity
+    /// (or the most negative finite value) for the linear one.
+    pub normal_floor: R,
     pub dt: R,
     /// 1 / dt, so the hot path multiplies instead of dividing.
     pub inv_dt: R,
@@ -123,7 +150,7 @@ pub struct ContactForce<R: Real> {
     pub torque_on_a: Vector3<R>,
     pub torque_on_b: Vector3<R>,
     /// Signed normal force |F_N| along the normal (may be slightly negative
-    /// at the end of a contact: the dashpot is not clamped).
+    /// at the end of a contact unless the law is clamped).
     pub normal_force: R,
 }
 
@@ -157,8 +184,14 @@ pub fn contact_force<R: Real>(
     let v_rel = va - vb;
     let vn = v_rel.dot(&n);
 
-    // Normal: F_N = K_n delta - C_n (V_R . n), along n.
-    let fn_mag = law.kn * geo.overlap - law.cn * vn;
+    // Normal: F_N = K_n delta - C_n (V_R . n), along n, raised to the floor (0 when
+    // clamped). A compare and select, which keeps a NaN (max would drop it).
+    let fn_raw = law.kn * geo.overlap - law.cn * vn;
+    let fn_mag = if fn_raw < law.normal_floor {
+        law.normal_floor
+    } else {
+        fn_raw
+    };
     let coulomb = law.friction * fn_mag.abs();
 
     let v_t = v_rel - n * vn;
@@ -334,9 +367,30 @@ mod tests {
             friction: 0.3,
             tangential: TangentialLaw::StickSlip,
             rolling_friction: 0.0,
+            normal_floor: f64::NEG_INFINITY,
             dt: 1e-5,
             inv_dt: 1e5,
         }
+    }
+
+    #[test]
+    fn the_clamped_law_never_pulls_and_the_linear_one_does() {
+        let g =
+            sphere_sphere(&Vector3::zeros(), 1.0, &Vector3::new(1.9999, 0.0, 0.0), 1.0).unwrap();
+        // Separating fast: K delta = 1, C v = 2: the linear dashpot pulls with 1 N.
+        let (a, b) = (body(0.0, -1.0), body(1.9999, 0.0));
+        let linear = contact_force(&g, &a, Some(&b), 0.5, &law(), None);
+        assert_relative_eq!(linear.normal_force, 1.0 - 2.0, max_relative = 1e-9);
+        let mut clamped = law();
+        clamped.normal_floor = 0.0;
+        let f = contact_force(&g, &a, Some(&b), 0.5, &clamped, None);
+        assert_eq!(f.normal_force, 0.0);
+        assert_eq!(f.force_on_a, Vector3::zeros());
+        // Pushing: both the same to the bit.
+        let a = body(0.0, 1.0);
+        let f1 = contact_force(&g, &a, Some(&b), 0.5, &law(), None);
+        let f2 = contact_force(&g, &a, Some(&b), 0.5, &clamped, None);
+        assert_eq!(f1, f2);
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! mass. Both backends use the table (the GPU uploads it as is); `resolve`
 //! is the twin of `resolve` in dem-gpu's forces.wgsl.
 
-use crate::physics::contact_law::{ContactLaw, TangentialLaw, TangentialModel};
+use crate::physics::contact_law::{ContactLaw, NormalModel, TangentialLaw, TangentialModel};
 use crate::physics::material::{MaterialTable, PairCoefficients, PairStiffness};
 use crate::real::Real;
 
@@ -18,10 +18,13 @@ pub struct PairLaw<R: Real> {
     pub friction: R,
     /// Zero when the scene has rolling resistance off.
     pub rolling_friction: R,
+    /// The lowest normal force: 0 for the clamped law, -infinity for the linear.
+    pub normal_floor: R,
 }
 
 impl<R: Real> PairLaw<R> {
-    pub fn new(c: &PairCoefficients, rolling: bool) -> Self {
+    /// `c`'s damping ratio is already the one of `normal` (MaterialTable::with_normal).
+    pub fn new(c: &PairCoefficients, rolling: bool, normal: NormalModel) -> Self {
         let (fixed, per_mass) = match c.stiffness {
             PairStiffness::Fixed(k) => (k, 0.0),
             PairStiffness::PerEffectiveMass(f) => (0.0, f),
@@ -32,6 +35,7 @@ impl<R: Real> PairLaw<R> {
             two_zeta: R::of(2.0 * c.damping_ratio),
             friction: R::of(c.friction),
             rolling_friction: R::of(if rolling { c.rolling_friction } else { 0.0 }),
+            normal_floor: R::of(normal.normal_floor()),
         }
     }
 
@@ -62,6 +66,7 @@ impl<R: Real> PairLaw<R> {
             friction: self.friction,
             tangential,
             rolling_friction: self.rolling_friction,
+            normal_floor: self.normal_floor,
             dt,
             inv_dt,
         }
@@ -72,9 +77,10 @@ impl<R: Real> PairLaw<R> {
 /// material a against the walls at `n * n + a`.
 pub fn pair_laws<R: Real>(table: &MaterialTable, rolling: bool) -> Vec<PairLaw<R>> {
     let n = table.len();
+    let normal = table.normal();
     let mut laws: Vec<PairLaw<R>> = (0..n * n)
-        .map(|k| PairLaw::new(table.pair(k / n, k % n), rolling))
+        .map(|k| PairLaw::new(table.pair(k / n, k % n), rolling, normal))
         .collect();
-    laws.extend((0..n).map(|a| PairLaw::new(table.wall(a), rolling)));
+    laws.extend((0..n).map(|a| PairLaw::new(table.wall(a), rolling, normal)));
     laws
 }

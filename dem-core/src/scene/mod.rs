@@ -6,7 +6,7 @@ pub mod generate;
 pub mod hopper;
 pub mod shape_files;
 
-use crate::physics::contact_law::TangentialModel;
+use crate::physics::contact_law::{NormalModel, TangentialModel};
 use crate::physics::material::Material;
 pub use crate::physics::polyhedron::PlatonicSolid;
 use serde::{Deserialize, Serialize};
@@ -87,6 +87,10 @@ impl Default for Output {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ContactModel {
+    /// The normal force: `Linear` (the dashpot may pull at the end of a
+    /// contact) or `ClampedLinear` (F_N >= 0, damping corrected to keep e).
+    #[serde(default)]
+    pub normal: NormalModel,
     #[serde(default)]
     pub tangential: TangentialModel,
     /// Turns on the materials' rolling resistance.
@@ -100,6 +104,7 @@ pub struct ContactModel {
 impl Default for ContactModel {
     fn default() -> Self {
         Self {
+            normal: NormalModel::Linear,
             tangential: TangentialModel::StickSlip,
             rolling_resistance: false,
             polyhedra: PolyhedronContact::default(),

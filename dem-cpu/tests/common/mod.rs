@@ -1,7 +1,7 @@
 //! Small scenes built in code for the analytical tests.
 #![allow(dead_code)]
 
-use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::contact_law::{NormalModel, TangentialModel};
 use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
     ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
@@ -79,6 +79,7 @@ pub struct Setup {
     pub material: Material,
     pub particles: Vec<ParticleSource>,
     pub walls: Vec<Wall>,
+    pub normal: NormalModel,
     pub tangential: TangentialModel,
     pub rolling: bool,
     pub polyhedra: PolyhedronContact,
@@ -92,6 +93,7 @@ impl Setup {
             material,
             particles: vec![],
             walls: vec![],
+            normal: NormalModel::Linear,
             tangential: TangentialModel::StickSlip,
             rolling: false,
             polyhedra: PolyhedronContact::SeparatingAxis,
@@ -108,6 +110,7 @@ impl Setup {
             output: Output::default(),
             materials: vec![self.material.clone()],
             contact: ContactModel {
+                normal: self.normal,
                 tangential: self.tangential,
                 rolling_resistance: self.rolling,
                 polyhedra: self.polyhedra,
@@ -137,38 +140,4 @@ pub fn motion(b: &impl Backend) -> State {
     b.query(Fields::MOTION)
 }
 
-/// Closed forms of the linear spring-dashpot (shared/reference/verification.md).
-pub struct Impact {
-    pub w0: f64,
-    pub zeta: f64,
-    pub wd: f64,
-}
-
-impl Impact {
-    pub fn new(k: f64, m_eff: f64, e: f64) -> Self {
-        let zeta = dem_core::physics::material::damping_ratio(e);
-        let w0 = (k / m_eff).sqrt();
-        Self {
-            w0,
-            zeta,
-            wd: w0 * (1.0 - zeta * zeta).sqrt(),
-        }
-    }
-    pub fn contact_time(&self) -> f64 {
-        std::f64::consts::PI / self.wd
-    }
-    pub fn max_overlap(&self, v0: f64) -> f64 {
-        let tm = ((1.0 - self.zeta * self.zeta).sqrt() / self.zeta).atan() / self.wd;
-        v0 / self.wd * (-self.zeta * self.w0 * tm).exp() * (self.wd * tm).sin()
-    }
-    /// Most negative overlap rate during the contact, where the dashpot pulls hardest.
-    pub fn min_overlap_rate(&self, v0: f64) -> f64 {
-        let (a, w) = (self.zeta * self.w0, self.wd);
-        let mut t = (2.0 * a * w / (a * a - w * w)).atan() / w;
-        if t < 0.0 {
-            t += std::f64::consts::PI / w;
-        }
-        let rate = |t: f64| v0 * (-a * t).exp() * ((w * t).cos() - a / w * (w * t).sin());
-        rate(t).min(rate(self.contact_time()))
-    }
-}
+pub use dem_core::verify::Impact;

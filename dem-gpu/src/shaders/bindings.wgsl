@@ -83,7 +83,8 @@ struct PairLaw {
     two_zeta: f32,
     friction: f32,
     rolling_friction: f32,
-    _pad0: f32,
+    // 0: the clamped normal force; the most negative f32: the linear one.
+    normal_floor: f32,
     _pad1: f32,
     _pad2: f32,
 }

@@ -28,6 +28,8 @@ struct ContactLaw {
     ct: f32,
     dt: f32,
     inv_dt: f32,
+    // F_N is raised to at least this: 0 when clamped, the most negative f32 when not.
+    normal_floor: f32,
 }
 
 struct ContactForce {
@@ -56,8 +58,9 @@ fn contact_force(geo: ContactGeometry, a: Body, b: Body, b_is_wall: bool, m_eff:
     let v_rel = va - vb;
     let vn = dot(v_rel, n);
 
-    // Normal: F_N = K_n delta - C_n (V_R . n), along n.
-    let fn_mag = law.kn * geo.overlap - law.cn * vn;
+    // Normal: F_N = K_n delta - C_n (V_R . n), along n, raised to the floor.
+    let fn_raw = law.kn * geo.overlap - law.cn * vn;
+    let fn_mag = select(fn_raw, law.normal_floor, fn_raw < law.normal_floor);
     let coulomb = law.friction * abs(fn_mag);
 
     let v_t = v_rel - n * vn;

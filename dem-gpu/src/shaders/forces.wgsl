@@ -88,7 +88,8 @@ fn resolve(law: PairLaw, m_eff: f32) -> ContactLaw {
     let kn = law.kn_fixed + law.kn_per_mass * m_eff;
     let cn = law.two_zeta * sqrt(kn * m_eff);
     return ContactLaw(kn, cn, law.friction, law.rolling_friction, params.tangential,
-                      kn * params.kt_ratio, cn * params.ct_ratio, params.dt, params.inv_dt);
+                      kn * params.kt_ratio, cn * params.ct_ratio, params.dt, params.inv_dt,
+                      law.normal_floor);
 }
 
 fn add_pair(i: u32, me: Particle, mi: Info, j: u32, sum: ptr<function, Sum>) {

@@ -147,7 +147,8 @@ fn perturbed(model: &Model, f: f64) -> Model {
             Stiffness::ContactTime(t) => Stiffness::ContactTime(t / f.sqrt()),
         };
     }
-    m.materials = MaterialTable::new(mats).expect("the same kinds of stiffness mix as before");
+    m.materials = MaterialTable::with_normal(mats, m.materials.normal())
+        .expect("the same kinds of stiffness mix as before");
     m
 }
 
