@@ -140,4 +140,5 @@ pub fn motion(b: &impl Backend) -> State {
     b.query(Fields::MOTION)
 }
 
+#[allow(unused_imports)]
 pub use dem_core::verify::Impact;
