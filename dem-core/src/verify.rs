@@ -47,7 +47,8 @@ impl Impact {
 
     /// delta(t_m), t_m = atan(sqrt(1 - z^2) / z) / wd (before the clamped law's end too).
     pub fn max_overlap(&self, v0: f64) -> f64 {
-        let tm = ((1.0 - self.zeta * self.zeta).sqrt() / self.zeta).atan() / self.wd;
+        // atan2: z = 0 (e = 1, where z is -0.0) gives t_m = pi / (2 wd).
+        let tm = (1.0 - self.zeta * self.zeta).sqrt().atan2(self.zeta.abs()) / self.wd;
         v0 / self.wd * (-self.zeta * self.w0 * tm).exp() * (self.wd * tm).sin()
     }
 

@@ -9,6 +9,7 @@
 mod baseline;
 mod cases;
 mod report;
+mod verification;
 
 pub use cases::{Case, Finished, Runs};
 pub use report::{Check, Metric, Section};
@@ -71,7 +72,7 @@ pub trait Study {
 }
 
 fn studies() -> Vec<Box<dyn Study>> {
-    vec![]
+    vec![Box::new(verification::Verification)]
 }
 
 pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
