@@ -11,6 +11,7 @@ mod cases;
 mod flow_pattern;
 mod hopper;
 mod report;
+mod verification;
 
 pub use cases::{Case, Finished, Runs};
 pub use report::{Check, Metric, Section};
@@ -73,7 +74,10 @@ pub trait Study {
 }
 
 fn studies() -> Vec<Box<dyn Study>> {
-    vec![Box::new(hopper::HopperStudy)]
+    vec![
+        Box::new(verification::Verification),
+        Box::new(hopper::HopperStudy),
+    ]
 }
 
 pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
