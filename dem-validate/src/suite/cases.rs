@@ -153,11 +153,17 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
     for case in cases.drain(..) {
         let dir = ctx.work.join(&case.name);
         let text = scene_text(&case.scene);
-        let same = std::fs::read_to_string(dir.join("scene.ron")).is_ok_and(|t| t == text);
+        // Read back through today's format, so that a field added since (with its
+        // default) does not make a finished case look changed.
+        let same = std::fs::read_to_string(dir.join("scene.ron"))
+            .ok()
+            .and_then(|t| Scene::from_ron(&t, "").ok())
+            .is_some_and(|s| scene_text(&s) == text);
         match load(&dir).filter(|_| same) {
             Some(done) => {
                 runs.insert(case.name.clone(), done);
             }
+            None if !ctx.run => {}
             None => {
                 std::fs::create_dir_all(&dir).map_err(|e| crate::io_failure(&dir, e))?;
                 let _ = std::fs::remove_file(dir.join("summary.json"));

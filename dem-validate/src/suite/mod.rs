@@ -44,6 +44,10 @@ pub struct SuiteArgs {
     /// Packings (fill seeds) per hopper case [default: 3, or 1 with --quick].
     #[arg(long)]
     pub packings: Option<u32>,
+    /// Run nothing: write the report from the finished cases (the missing ones are
+    /// listed in it). Safe beside a suite that is still running.
+    #[arg(long)]
+    pub report_only: bool,
     /// The quick suite's baseline file.
     #[arg(long, default_value = "data/validation/quick-baseline.json")]
     pub baseline: PathBuf,
@@ -61,6 +65,8 @@ pub struct Ctx {
     pub work: PathBuf,
     pub jobs: usize,
     pub packings: u32,
+    /// Run the cases not yet finished (false: report from what is there).
+    pub run: bool,
 }
 
 /// One part of the report.
@@ -99,6 +105,7 @@ pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
             .unwrap_or_else(|| PathBuf::from("out/validation").join(mode)),
         jobs: if args.jobs == 0 { cores } else { args.jobs },
         packings: args.packings.unwrap_or(if args.quick { 1 } else { 3 }),
+        run: !args.report_only,
     };
     if ctx.packings == 0 {
         return Err(Failure::BadInput(

@@ -114,7 +114,7 @@ pub fn write(
 ) -> Result<PathBuf, Failure> {
     let mut md = String::new();
     let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
-    let case_cpu: f64 = runs.values().map(|r| r.wall_s).sum();
+    let case_cpu = runs.values().fold(0.0, |s, r| s + r.wall_s);
     let _ = writeln!(
         md,
         "# Validation report{}\n\n\

@@ -972,6 +972,7 @@ mod tests {
             work: std::env::temp_dir(),
             jobs: 1,
             packings: 1,
+            run: false,
         };
         let section = Verification
             .analyse(&ctx, &Runs::default())
