@@ -23,7 +23,10 @@ pub struct Case {
     pub scene: Scene,
     /// Where the scene comes from, for the report: a file and what was changed.
     pub origin: String,
-    /// Relative cost, to start the longest runs first.
+    /// Cases run round by round (a study's first packing of every case before any
+    /// second one), so that an interrupted suite has a complete first pass.
+    pub round: u32,
+    /// Relative cost: within a round the longest runs start first.
     pub cost: f64,
 }
 
@@ -176,7 +179,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
     if todo.is_empty() {
         return Ok(runs);
     }
-    todo.sort_by(|a, b| b.0.cost.total_cmp(&a.0.cost));
+    todo.sort_by(|a, b| a.0.round.cmp(&b.0.round).then(b.0.cost.total_cmp(&a.0.cost)));
     eprintln!(
         "suite: {} finished case(s) kept, {} to run, {} at once",
         runs.len(),

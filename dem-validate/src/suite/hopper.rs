@@ -175,6 +175,7 @@ impl Config {
         let n = scene.hopper.as_ref().map_or(0, |h| h.fill.count) as f64;
         Ok(Case {
             name: self.case_name(packing),
+            round: packing,
             cost: n * scene.end_time * self.kind.cost(),
             scene,
             origin: format!("{file}, {}", changes.join(", ")),
@@ -741,7 +742,7 @@ fn flow_pattern_section(
     );
     let _ = writeln!(
         s,
-        "| case | pattern (packings) | layer medians, bottom to top (packing 1), s | bottom-layer wall / top-layer axis (packing 1), s | stagnant, % | CV (Poisson) | stoppages (longest pause, s) |\n|---|---|---|---|---|---|---|"
+        "| case | pattern (packings) | layer medians, bottom to top (packing 1), s | axis / wall medians per layer (packing 1), s | bottom-layer wall / top-layer axis (packing 1), s | stagnant, % | CV (Poisson) | stoppages (longest pause, s) |\n|---|---|---|---|---|---|---|---|"
     );
     let show = |t: Option<f64>| t.map_or("stays".to_string(), |t| format!("{t:.2}"));
     for c in all {
@@ -759,7 +760,7 @@ fn flow_pattern_section(
             c.packings.iter().map(|p| &p.intermittency).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} / {} | {} | {} ({}) | {} ({:.3}) |",
+            "| {} | {} | {} | {} | {} / {} | {} | {} ({}) | {} ({:.3}) |",
             c.config.label(),
             if funnel * 2 > pats.len() {
                 format!("funnel ({funnel} of {})", pats.len())
@@ -767,6 +768,12 @@ fn flow_pattern_section(
                 format!("mass ({} of {})", pats.len() - funnel, pats.len())
             },
             layers.join(", "),
+            first
+                .layers
+                .iter()
+                .map(|l| format!("{}/{}", show(l.axis), show(l.wall)))
+                .collect::<Vec<_>>()
+                .join(", "),
             show(first.layers.first().and_then(|l| l.wall)),
             show(first.layers.last().and_then(|l| l.axis)),
             fmt_opt(
