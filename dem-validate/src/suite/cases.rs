@@ -23,8 +23,8 @@ pub struct Case {
     pub scene: Scene,
     /// Where the scene comes from, for the report: a file and what was changed.
     pub origin: String,
-    /// Cases run round by round (a study's first packing of every case before any
-    /// second one), so that an interrupted suite has a complete first pass.
+    /// Cases run round by round, e.g. a study's first packing of every case before
+    /// any second one, so that an interrupted suite has a complete first pass.
     pub round: u32,
     /// Relative cost: within a round the longest runs start first.
     pub cost: f64,

@@ -175,7 +175,8 @@ impl Config {
         let n = scene.hopper.as_ref().map_or(0, |h| h.fill.count) as f64;
         Ok(Case {
             name: self.case_name(packing),
-            round: packing,
+            // A costly case's further packings wait for the cheap cases' ones.
+            round: packing * self.kind.cost() as u32,
             cost: n * scene.end_time * self.kind.cost(),
             scene,
             origin: format!("{file}, {}", changes.join(", ")),
