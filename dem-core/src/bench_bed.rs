@@ -33,6 +33,7 @@ fn bead(restitution: f64) -> Material {
         friction: 0.3,
         wall_friction: 0.3,
         stiffness: Stiffness::Normal(3.2e5),
+        wall_stiffness: None,
         rolling_friction: 0.0,
     }
 }

@@ -119,6 +119,20 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
                 "give ContactTime(t_c) in s, e.g. ContactTime(1e-4)",
             )?,
         }
+        if let Some(kw) = m.wall_stiffness {
+            if !matches!(m.stiffness, Stiffness::Normal(_)) {
+                return Err(SceneError::new(
+                    at("wall_stiffness"),
+                    "is given with ContactTime stiffness",
+                    "use Normal(K_n) stiffness with a wall_stiffness, or leave wall_stiffness out",
+                ));
+            }
+            positive(
+                &at("wall_stiffness"),
+                kw,
+                "give K_n against walls in N/m, e.g. 4.466e4, or leave it out",
+            )?;
+        }
         if scene.materials[..i].iter().any(|o| o.name == m.name) {
             return Err(SceneError::new(
                 at("name"),

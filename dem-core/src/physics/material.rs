@@ -29,6 +29,11 @@ pub struct Material {
     /// Sliding friction coefficient against walls.
     pub wall_friction: f64,
     pub stiffness: Stiffness,
+    /// K_n against walls in N/m, with `Normal` stiffness only (as LIGGGHTS,
+    /// whose Hooke K_n differs for the particle-wall pair); `None`: the
+    /// material's own `Normal` K_n.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_stiffness: Option<f64>,
     /// Rolling resistance coefficient (dimensionless); used only when the
     /// scene's contact model turns rolling resistance on.
     #[serde(default)]
@@ -120,10 +125,10 @@ pub fn mix(a: &Material, b: &Material) -> Result<PairCoefficients, MixError> {
 }
 
 /// Coefficients of a particle against a wall: the particle's own material,
-/// with its wall friction.
+/// with its wall friction (and its wall stiffness, if given).
 pub fn against_wall(a: &Material) -> PairCoefficients {
     let stiffness = match a.stiffness {
-        Stiffness::Normal(k) => PairStiffness::Fixed(k),
+        Stiffness::Normal(k) => PairStiffness::Fixed(a.wall_stiffness.unwrap_or(k)),
         Stiffness::ContactTime(tc) => {
             PairStiffness::PerEffectiveMass(stiffness_from_contact_time(1.0, a.restitution, tc))
         }
@@ -197,8 +202,17 @@ mod tests {
             friction: 0.3,
             wall_friction: 0.3,
             stiffness,
+            wall_stiffness: None,
             rolling_friction: 0.01,
         }
+    }
+
+    #[test]
+    fn a_wall_stiffness_sets_the_wall_spring_only() {
+        let mut m = bead(Stiffness::Normal(2.946e4));
+        m.wall_stiffness = Some(4.466e4);
+        assert_eq!(against_wall(&m).stiffness, PairStiffness::Fixed(4.466e4));
+        assert_eq!(mix(&m, &m).unwrap().stiffness, PairStiffness::Fixed(2.946e4));
     }
 
     #[test]

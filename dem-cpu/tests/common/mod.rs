@@ -26,6 +26,7 @@ pub fn material(e: f64, mu: f64) -> Material {
         friction: mu,
         wall_friction: mu,
         stiffness: Stiffness::Normal(K),
+        wall_stiffness: None,
         rolling_friction: 0.0,
     }
 }
