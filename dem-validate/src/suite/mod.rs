@@ -7,6 +7,7 @@
 //! also compares the figures with a stored baseline (`baseline.rs`).
 
 mod baseline;
+mod beverloo;
 mod cases;
 mod report;
 
@@ -71,7 +72,7 @@ pub trait Study {
 }
 
 fn studies() -> Vec<Box<dyn Study>> {
-    vec![]
+    vec![Box::new(beverloo::Beverloo)]
 }
 
 pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
