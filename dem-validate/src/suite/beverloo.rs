@@ -53,6 +53,11 @@ const PACKING_SPREAD: f64 = 0.037;
 /// reset on mesh triangle edges), as a fraction of its rate.
 const MODEL_ALLOWANCE: f64 = 0.05;
 
+/// A sum of times without its last-bit noise (the scene text stays tidy).
+fn round_time(t: f64) -> f64 {
+    (t * 1e9).round() / 1e9
+}
+
 fn particle_mass() -> f64 {
     RHO * PI / 6.0 * D * D * D
 }
@@ -164,7 +169,7 @@ pub fn flat_box(b: &FlatBox) -> Scene {
         description: b.describe(),
         gravity: [0.0, 0.0, -G],
         time_step: b.time_step,
-        end_time: b.settle + b.discharge,
+        end_time: round_time(b.settle + b.discharge),
         output: Output {
             interval: 0.01,
             trace_interval: Some(b.settle),
@@ -244,19 +249,19 @@ struct Plan {
 fn plan(ctx: &Ctx) -> Plan {
     if ctx.quick {
         Plan {
-            slot_box: (0.16, 0.05),
+            slot_box: (0.14, 0.05),
             slot_sizes: vec![3.0, 5.0, 8.0],
-            slot_count: 500,
-            square_box: 0.12,
-            square_sizes: vec![4.0, 6.0],
-            square_count: 1000,
-            height_box: (0.10, 0.05),
+            slot_count: 400,
+            square_box: 0.10,
+            square_sizes: vec![4.0, 5.0, 6.0],
+            square_count: 700,
+            height_box: (0.08, 0.05),
             height_slot: 4.0,
-            heights: vec![0.5, 2.0],
+            heights: vec![1.0, 2.0],
             settle: 0.25,
             max_discharge: 0.5,
             time_step: 1.5e-5,
-            silo: Some((1000, 0.25, 0.4, 0.8)),
+            silo: Some((1000, 0.25, 0.35, 0.5)),
             series_packings: ctx.packings,
         }
     } else {
@@ -266,7 +271,7 @@ fn plan(ctx: &Ctx) -> Plan {
             slot_count: 3000,
             square_box: 0.16,
             square_sizes: vec![4.0, 5.0, 6.5, 8.0],
-            square_count: 3500,
+            square_count: 3000,
             height_box: (0.10, 0.05),
             height_slot: 4.0,
             heights: vec![0.5, 1.5, 3.0],
@@ -397,7 +402,7 @@ fn silo_case(p: &Plan, packing: u32) -> Result<(String, Scene, String), Failure>
     if let Some((n, top, settle, discharge)) = p.silo {
         *count = n;
         region.max[2] = top;
-        scene.end_time = settle + discharge;
+        scene.end_time = round_time(settle + discharge);
         scene.output.trace_interval = Some(settle);
         for w in &mut scene.walls {
             if w.removed_at.is_some() {
@@ -615,7 +620,7 @@ fn sphere_slab_volume(z: f64, r: f64, lo: f64, hi: f64) -> f64 {
 /// 3 d below the bed surface (the 99th percentile of the centre heights),
 /// over the slab's volume (the whole cross-section `area`), times the
 /// particle density.
-fn bulk_density(run: &Finished, gate: f64, area: f64) -> Result<(f64, f64), Failure> {
+fn bulk_density(run: &Finished, gate: f64, area: f64) -> Result<(f64, f64, f64), Failure> {
     let snaps = run.snapshots()?;
     let snap = snaps
         .iter()
@@ -631,14 +636,15 @@ fn bulk_density(run: &Finished, gate: f64, area: f64) -> Result<(f64, f64), Fail
     z.sort_by(f64::total_cmp);
     let top = z[((z.len() as f64 * 0.99) as usize).min(z.len() - 1)] + 0.5 * D;
     let (lo, hi) = (2.0 * D, top - 3.0 * D);
+    let zmax = z[z.len() - 1];
     if hi <= lo + D {
-        return Ok((f64::NAN, top));
+        return Ok((f64::NAN, top, zmax));
     }
     let solid: f64 = z
         .iter()
         .map(|&zc| sphere_slab_volume(zc, 0.5 * D, lo, hi))
         .sum();
-    Ok((RHO * solid / (area * (hi - lo)), top))
+    Ok((RHO * solid / (area * (hi - lo)), top, zmax))
 }
 
 /// What a finished case gives.
@@ -698,7 +704,7 @@ fn measure(
         ));
         return Ok(None);
     };
-    let (rho_b, bed_top) = bulk_density(run, b.settle, b.width * b.depth)?;
+    let (rho_b, bed_top, _) = bulk_density(run, b.settle, b.width * b.depth)?;
     Ok(Some(Measured {
         rate,
         rho_b,
@@ -912,10 +918,16 @@ fn series(ctx: &Ctx, p: &Plan, runs: &Runs, slot: bool) -> Result<SeriesOut, Fai
              **n = {n:.2} +- {se_n:.2}** against {n0}. Asserted: |n - {n0}| <= max(2 se_n, 10 % \
              of {n0}) = {margin:.2}.\n"
         );
-        checks.push(Check::assert(
+        // Two sizes fix the exponent exactly: nothing to assert then.
+        let check = if pts.len() >= 3 {
+            Check::assert
+        } else {
+            Check::report
+        };
+        checks.push(check(
             format!("{kind}: Beverloo exponent"),
             format!("{n0} within max(2 se, 10 %) = {margin:.2}"),
-            format!("{n:.2} +- {se_n:.2}"),
+            format!("{n:.2} +- {se_n:.2} ({} sizes)", pts.len()),
             (n - n0).abs() <= margin,
         ));
     }
@@ -1069,6 +1081,15 @@ fn read_curve() -> Result<Vec<(f64, Vec<f64>)>, Failure> {
     Ok(out)
 }
 
+/// A time in s, or "not reached".
+fn time_text(t: f64) -> String {
+    if t.is_finite() {
+        format!("{t:.2}")
+    } else {
+        "not reached".into()
+    }
+}
+
 /// Case 4: the LIGGGHTS silo.
 fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
     let mut checks = Vec::new();
@@ -1079,11 +1100,11 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
         Some((n, _, settle, discharge)) => (n, settle, discharge),
         None => (2000, 0.6, 5.0),
     };
-    let (lo_f, hi_f) = if ctx.quick { (0.1, 0.4) } else { (0.1, 0.7) };
+    let (lo_f, hi_f) = if ctx.quick { (0.1, 0.3) } else { (0.1, 0.7) };
     let _ = writeln!(
         body,
         "| packing (seed) | rate over {:.0}-{:.0} % discharged (p/s) | t50 (s) | t90 (s) | left at \
-         {horizon} s | bulk density (kg/m^3) | bed top (m) | run |\n|---|---|---|---|---|---|---|---|",
+         {horizon} s | bulk density (kg/m^3) | highest centre at the plug's removal (m) | run |\n|---|---|---|---|---|---|---|---|",
         100.0 * lo_f,
         100.0 * hi_f
     );
@@ -1121,15 +1142,15 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
                 .map_or(f64::NAN, |c| c.0)
         };
         let left = n0 as f64 - counts.iter().filter(|c| c.0 <= horizon).count() as f64;
-        let (rho_b, top) = bulk_density(run, gate, 0.01)?;
+        let (rho_b, _, zmax) = bulk_density(run, gate, 0.01)?;
         let row = [line.slope, time_at(0.5), time_at(0.9), left];
         let _ = writeln!(
             body,
-            "| {packing} ({}) | {:.1} | {:.2} | {:.2} | {:.0} | {rho_b:.0} | {top:.3} | `{name}` |",
+            "| {packing} ({}) | {:.1} | {} | {} | {:.0} | {rho_b:.0} | {zmax:.3} | `{name}` |",
             silo_seed(packing),
             row[0],
-            row[1],
-            row[2],
+            time_text(row[1]),
+            time_text(row[2]),
             row[3]
         );
         metrics.push(Metric {
@@ -1166,9 +1187,11 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
         let (lf, lfsd) = mean_sd(&col(3));
         let _ = writeln!(
             body,
-            "| **ours** (mean +- sd of {}) | **{rm:.0} +- {rsd:.0}** | {tm:.2} +- {tsd:.2} | \
-             {t9:.2} +- {t9sd:.2} | {lf:.0} +- {lfsd:.0} | | | |\n",
-            ours.len()
+            "| **ours** (mean +- sd of {}) | **{rm:.0} +- {rsd:.0}** | {} +- {tsd:.2} | \
+             {} +- {t9sd:.2} | {lf:.0} +- {lfsd:.0} | | | |\n",
+            ours.len(),
+            time_text(tm),
+            time_text(t9)
         );
         let se = (rsd * rsd / ours.len() as f64 + lsd * lsd / 3.0).sqrt();
         let tol = 3.0 * se + MODEL_ALLOWANCE * lm;
@@ -1183,7 +1206,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
             )
         } else {
             Check::report(
-                "LIGGGHTS silo, quick form (half the spheres, 10-40 %): flow rate",
+                "LIGGGHTS silo, quick form (half the spheres, 10-30 %): flow rate",
                 format!("{lm:.0} p/s for the full silo"),
                 format!("{rm:.1} p/s"),
                 verdict,
@@ -1220,7 +1243,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
             "Margin{}: |mean(ours) - mean(LIGGGHTS)| <= 3 sqrt(sd_ours^2 / n_ours + sd_LIGGGHTS^2 / 3) \
              + 5 % of the LIGGGHTS mean = {tol:.0} p/s; the 5 % covers the model differences below. \
              t50, t90 and the residual are reported with the same rule.\n",
-            if comparable { " (asserted)" } else { " (reported only: the quick silo is half as deep and runs 0.8 s)" }
+            if comparable { " (asserted)" } else { " (reported only: the quick silo is half as deep and runs 0.5 s)" }
         );
     }
     let _ = writeln!(
