@@ -87,11 +87,7 @@ pub fn fit_chart(
     for (k, (label, points)) in markers.iter().enumerate() {
         let colour = colours[k % colours.len()];
         chart
-            .draw_series(
-                points
-                    .iter()
-                    .map(|p| Circle::new(*p, 5, colour.filled())),
-            )
+            .draw_series(points.iter().map(|p| Circle::new(*p, 5, colour.filled())))
             .map_err(|e| e.to_string())?
             .label(label.clone())
             .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));

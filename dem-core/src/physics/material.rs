@@ -212,7 +212,10 @@ mod tests {
         let mut m = bead(Stiffness::Normal(2.946e4));
         m.wall_stiffness = Some(4.466e4);
         assert_eq!(against_wall(&m).stiffness, PairStiffness::Fixed(4.466e4));
-        assert_eq!(mix(&m, &m).unwrap().stiffness, PairStiffness::Fixed(2.946e4));
+        assert_eq!(
+            mix(&m, &m).unwrap().stiffness,
+            PairStiffness::Fixed(2.946e4)
+        );
     }
 
     #[test]
