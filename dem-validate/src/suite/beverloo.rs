@@ -1416,6 +1416,16 @@ mod tests {
     }
 
     #[test]
+    fn the_liggghts_silo_scene_loads_with_its_constants() {
+        let text = include_str!("../../../data/scenes/liggghts-silo.ron");
+        let scene = Scene::from_ron(text, SILO_FILE).unwrap_or_else(|e| panic!("{e}"));
+        let model =
+            dem_core::Model::from_scene(&scene, SILO_FILE).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(model.particles.len(), 2000);
+        assert_eq!(scene.materials[0], sphere_material());
+    }
+
+    #[test]
     fn the_box_scenes_load() {
         let p = Plan {
             ..plan(&Ctx {
