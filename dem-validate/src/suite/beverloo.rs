@@ -18,7 +18,7 @@
 //! Cost (particle-steps, about 2e6 per second of one idle core): the quick
 //! form 2.6e8 (about 2 min of one core: 3 slots of 400 spheres, 3 square
 //! orifices of 700, fills of 366 and 733, the silo with 1000); the full form
-//! about 5e9 (about 45 min of one core: 5 slots of 3000 spheres, 4 orifices
+//! 4.7e9 (about 40 min of one core: 5 slots of 3000 spheres, 4 orifices
 //! of 3000, fills of 286 to 1720 spheres, each fill and the 2000-sphere silo
 //! with `--packings` packings; each silo run is about 4.4e8).
 
