@@ -26,13 +26,16 @@ pub struct Case {
     /// Cases run round by round, e.g. a study's first packing of every case before
     /// any second one, so that an interrupted suite has a complete first pass.
     pub round: u32,
-    /// Relative cost: within a round the longest runs start first.
+    /// Particle-steps (times a shape's relative cost): within a round the longest
+    /// runs start first.
     pub cost: f64,
 }
 
 /// A case's results on disk.
 pub struct Finished {
+    pub name: String,
     pub dir: PathBuf,
+    pub origin: String,
     /// The run's summary.json.
     pub summary: serde_json::Value,
     pub wall_s: f64,
@@ -139,11 +142,13 @@ fn scene_text(scene: &Scene) -> String {
         .expect("a scene serialises")
 }
 
-fn load(dir: &Path) -> Option<Finished> {
+fn load(dir: &Path, case: &Case) -> Option<Finished> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     let summary: serde_json::Value = serde_json::from_str(&text).ok()?;
     Some(Finished {
+        name: case.name.clone(),
         dir: dir.to_path_buf(),
+        origin: case.origin.clone(),
         wall_s: summary["wall_time_s"].as_f64().unwrap_or(0.0),
         summary,
     })
@@ -162,7 +167,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
             .ok()
             .and_then(|t| Scene::from_ron(&t, "").ok())
             .is_some_and(|s| scene_text(&s) == text);
-        match load(&dir).filter(|_| same) {
+        match load(&dir, &case).filter(|_| same) {
             Some(done) => {
                 runs.insert(case.name.clone(), done);
             }
@@ -179,7 +184,11 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
     if todo.is_empty() {
         return Ok(runs);
     }
-    todo.sort_by(|a, b| a.0.round.cmp(&b.0.round).then(b.0.cost.total_cmp(&a.0.cost)));
+    todo.sort_by(|a, b| {
+        a.0.round
+            .cmp(&b.0.round)
+            .then(b.0.cost.total_cmp(&a.0.cost))
+    });
     eprintln!(
         "suite: {} finished case(s) kept, {} to run, {} at once",
         runs.len(),
@@ -221,7 +230,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
             return Err(Failure::BadInput(format!("suite case {}: {m}", case.name)));
         }
         // A run that stopped still wrote its summary, which says why.
-        let done = load(dir).ok_or_else(|| {
+        let done = load(dir, case).ok_or_else(|| {
             Failure::Stopped(format!(
                 "suite case {}: no summary.json in {}",
                 case.name,

@@ -177,7 +177,7 @@ impl Config {
             name: self.case_name(packing),
             // A costly case's further packings wait for the cheap cases' ones.
             round: packing * self.kind.cost() as u32,
-            cost: n * scene.end_time * self.kind.cost(),
+            cost: n * scene.end_time / scene.time_step * self.kind.cost(),
             scene,
             origin: format!("{file}, {}", changes.join(", ")),
         })

@@ -7,6 +7,7 @@
 //! also compares the figures with a stored baseline (`baseline.rs`).
 
 mod baseline;
+mod beverloo;
 mod cases;
 mod flow_pattern;
 mod hopper;
@@ -83,6 +84,7 @@ fn studies() -> Vec<Box<dyn Study>> {
     vec![
         Box::new(verification::Verification),
         Box::new(hopper::HopperStudy),
+        Box::new(beverloo::Beverloo),
     ]
 }
 

@@ -68,6 +68,7 @@ impl Bed {
                 friction: mu,
                 wall_friction: mu,
                 stiffness: Stiffness::Normal(K),
+                wall_stiffness: None,
                 rolling_friction: 0.0,
             },
             particles: vec![],
