@@ -53,12 +53,7 @@ pub fn write(path: &Path, sections: &[Section], packings: u32) -> Result<Baselin
             continue;
         };
         let n = values.len();
-        let mean = values.iter().map(|v| v.1).sum::<f64>() / n as f64;
-        let sd = if n > 1 {
-            (values.iter().map(|v| (v.1 - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-        } else {
-            0.0
-        };
+        let (_, sd) = super::stats::mean_sd(&values.iter().map(|v| v.1).collect::<Vec<_>>());
         let tolerance = (3.0 * sd).max(1e-6 * first.abs());
         figures.insert(
             key,

@@ -22,6 +22,7 @@
 //! of 3000, fills of 286 to 1720 spheres, each fill and the 2000-sphere silo
 //! with `--packings` packings; each silo run is about 4.4e8).
 
+use super::stats::mean_sd;
 use super::{Case, Check, Ctx, Finished, Metric, Runs, Section, Study};
 use crate::chart;
 use crate::Failure;
@@ -734,17 +735,6 @@ fn measure(
 fn series_window(count: usize, discharged: usize) -> (usize, usize) {
     let lo = (count / 20).max(20);
     (lo, (count / 2).min(discharged * 19 / 20))
-}
-
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, sd)
 }
 
 // ---------------------------------------------------------------- analysis

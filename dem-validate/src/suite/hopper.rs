@@ -9,6 +9,7 @@
 
 use super::cases::Snapshot;
 use super::flow_pattern;
+use super::stats::mean_sd;
 use super::{Case, Check, Ctx, Finished, Metric, Runs, Section, Study};
 use crate::chart;
 use crate::Failure;
@@ -239,18 +240,6 @@ struct ConfigRuns {
     origin: String,
     packings: Vec<Packing>,
     first: Option<Frames>,
-}
-
-/// Mean and sample standard deviation.
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let sd = if v.len() > 1 {
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, sd)
 }
 
 /// Packing 1's scene and frames, for the pictures.
