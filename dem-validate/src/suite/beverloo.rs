@@ -1419,15 +1419,14 @@ mod tests {
 
     #[test]
     fn the_box_scenes_load() {
-        let p = Plan {
-            ..plan(&Ctx {
-                quick: true,
-                report: "/tmp".into(),
-                work: "/tmp".into(),
-                jobs: 1,
-                packings: 1,
-            })
-        };
+        let p = plan(&Ctx {
+            quick: true,
+            report: "/tmp".into(),
+            work: "/tmp".into(),
+            jobs: 1,
+            packings: 1,
+            run: false,
+        });
         for (_, b) in [
             slot_case(&p, 3.0, 1),
             square_case(&p, 4.0, 1),
