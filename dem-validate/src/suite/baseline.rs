@@ -4,8 +4,9 @@
 //! packing 1 (the one CI runs) and the spread over the packings, and the
 //! tolerance is 3 standard deviations of that spread (a change of the physics
 //! that moves a figure by more than packing noise fails CI; a harmless change
-//! of the order of evaluation does not). Figures without spread (one packing)
-//! get a relative tolerance of 1e-6.
+//! of the order of evaluation does not), and never less than the floor the
+//! study gives the figure (for figures without a spread of their own: the
+//! verification headlines, Beverloo series of one packing each).
 
 use super::report::{Check, Section};
 use crate::Failure;
@@ -34,27 +35,38 @@ pub struct BaselineResult {
     pub markdown: String,
 }
 
-fn grouped(sections: &[Section]) -> BTreeMap<String, Vec<(u32, f64)>> {
-    let mut m: BTreeMap<String, Vec<(u32, f64)>> = BTreeMap::new();
+fn grouped(sections: &[Section]) -> BTreeMap<String, Vec<(u32, f64, f64)>> {
+    let mut m: BTreeMap<String, Vec<(u32, f64, f64)>> = BTreeMap::new();
     for s in sections {
         for x in &s.metrics {
             m.entry(x.key.clone())
                 .or_default()
-                .push((x.packing, x.value));
+                .push((x.packing, x.value, x.floor));
         }
     }
     m
 }
 
+/// Whether a baseline key belongs to one of the studies run.
+fn chosen(key: &str, studies: &[&str]) -> bool {
+    studies.iter().any(|s| key.starts_with(&format!("{s}/")))
+}
+
 pub fn write(path: &Path, sections: &[Section], packings: u32) -> Result<BaselineResult, Failure> {
+    if packings < 3 {
+        return Err(Failure::BadInput(format!(
+            "--write-baseline with {packings} packing(s): the tolerances come from the spread \
+             of the packings\n  fix: add --packings 3"
+        )));
+    }
     let mut figures = BTreeMap::new();
     for (key, values) in grouped(sections) {
-        let Some(&(_, first)) = values.iter().find(|(p, _)| *p == 1) else {
+        let Some(&(_, first, floor)) = values.iter().find(|(p, _, _)| *p == 1) else {
             continue;
         };
         let n = values.len();
         let (_, sd) = super::stats::mean_sd(&values.iter().map(|v| v.1).collect::<Vec<_>>());
-        let tolerance = (3.0 * sd).max(1e-6 * first.abs());
+        let tolerance = (3.0 * sd).max(floor).max(1e-9 * first.abs());
         figures.insert(
             key,
             Figure {
@@ -68,8 +80,8 @@ pub fn write(path: &Path, sections: &[Section], packings: u32) -> Result<Baselin
     let b = Baseline {
         how_made: format!(
             "dem-validate suite --quick --packings {packings} --write-baseline: value = packing 1 \
-             (what CI runs), spread_sd = standard deviation over the {packings} packings, \
-             tolerance = 3 spread_sd (1e-6 relative when there is no spread)"
+             (what CI runs), spread_sd = standard deviation over the packings that have the \
+             figure, tolerance = max(3 spread_sd, the study's floor for the figure)"
         ),
         figures,
     };
@@ -88,7 +100,11 @@ pub fn write(path: &Path, sections: &[Section], packings: u32) -> Result<Baselin
     })
 }
 
-pub fn check(path: &Path, sections: &[Section]) -> Result<BaselineResult, Failure> {
+pub fn check(
+    path: &Path,
+    sections: &[Section],
+    studies: &[&str],
+) -> Result<BaselineResult, Failure> {
     let text = std::fs::read_to_string(path).map_err(|e| {
         Failure::BadInput(format!(
             "{}: cannot read the quick baseline: {e}\n  fix: run from the repository root, or \
@@ -107,10 +123,10 @@ pub fn check(path: &Path, sections: &[Section]) -> Result<BaselineResult, Failur
     })?;
     let now = grouped(sections);
     let mut checks = Vec::new();
-    for (key, f) in &b.figures {
+    for (key, f) in b.figures.iter().filter(|(k, _)| chosen(k, studies)) {
         let got = now
             .get(key)
-            .and_then(|v| v.iter().find(|(p, _)| *p == 1))
+            .and_then(|v| v.iter().find(|(p, _, _)| *p == 1))
             .map(|v| v.1);
         checks.push(match got {
             Some(v) => Check::assert(
@@ -126,6 +142,14 @@ pub fn check(path: &Path, sections: &[Section]) -> Result<BaselineResult, Failur
                 false,
             ),
         });
+    }
+    for key in now.keys().filter(|k| !b.figures.contains_key(*k)) {
+        checks.push(Check::report(
+            format!("baseline {key}"),
+            "in the baseline".into(),
+            "not in the baseline: write it again".into(),
+            false,
+        ));
     }
     let mut md = format!(
         "## Quick baseline\n\nAgainst `{}` ({}).\n\n",

@@ -62,6 +62,12 @@ const PACKING_SPREAD: f64 = 0.037;
 const MODEL_ALLOWANCE: f64 = 0.05;
 
 /// A sum of times without its last-bit noise (the scene text stays tidy).
+/// The baseline's smallest tolerance of a Beverloo rate, relative: three times
+/// the run-to-run spread of one silo run measured over LIGGGHTS' three seeds
+/// (22 / 596 p/s = 3.7 %, RESULTS.md section 1). The series run one packing per
+/// size, so they have no spread of their own.
+const RUN_TO_RUN_FLOOR: f64 = 3.0 * 22.0 / 596.0;
+
 fn round_time(t: f64) -> f64 {
     (t * 1e9).round() / 1e9
 }
@@ -797,6 +803,7 @@ fn series(ctx: &Ctx, p: &Plan, runs: &Runs, slot: bool) -> Result<SeriesOut, Fai
                 key: format!("beverloo/{kind}-D{s:.1}/rate_kg_s"),
                 packing,
                 value: m.rate.kg_s,
+                floor: RUN_TO_RUN_FLOOR * m.rate.kg_s.abs(),
             });
             let drift = (m.rate.second_half - m.rate.first_half) / m.rate.kg_s;
             // The quick beds are too small for halves of a window to agree
@@ -1014,6 +1021,7 @@ fn heights(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
                 key: format!("beverloo/height-H{h:.1}/rate_kg_s"),
                 packing,
                 value: m.rate.kg_s,
+                floor: RUN_TO_RUN_FLOOR * m.rate.kg_s.abs(),
             });
             rates.push(m.rate.kg_s);
         }
@@ -1172,6 +1180,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
             key: "beverloo/silo/rate_particles_s".into(),
             packing,
             value: line.slope,
+            floor: RUN_TO_RUN_FLOOR * line.slope.abs(),
         });
         let mut pts = vec![(0.0, 0.0)];
         pts.extend(counts.iter().map(|c| (c.0, c.1 / n0 as f64)));

@@ -9,7 +9,7 @@
 //! (first in, first out, the whole bed moving).
 //!
 //! Intermittency: the discharge counted in windows of `WINDOW` s over the
-//! steady part (20 to 80 % of the discharged mass), its coefficient of
+//! steady part (the 20th to the 80th percentile of the discharges), its coefficient of
 //! variation, and stoppages: gaps between discharges longer than `STOPPAGE` s
 //! before 90 % of the final discharge (arches that form and break).
 
@@ -28,6 +28,7 @@ pub const STOPPAGE: f64 = 0.05;
 #[derive(Clone, Copy, Debug)]
 pub struct Outline {
     pub width: f64,
+    pub depth: f64,
     pub outlet_width: f64,
     pub outlet_height: f64,
     pub floor_rise: f64,
@@ -37,6 +38,7 @@ impl Outline {
     pub fn of(h: &HopperSpec) -> Outline {
         Outline {
             width: h.width,
+            depth: h.depth,
             outlet_width: h.outlet_width,
             outlet_height: h.outlet_height,
             floor_rise: h.floor_rise(),
@@ -80,6 +82,8 @@ pub struct LayerTimes {
 pub enum FlowClass {
     Mass,
     Funnel,
+    /// Nothing left, or a group the criterion reads was empty.
+    Undetermined,
 }
 
 impl FlowClass {
@@ -87,6 +91,7 @@ impl FlowClass {
         match self {
             FlowClass::Mass => "mass flow",
             FlowClass::Funnel => "funnel flow",
+            FlowClass::Undetermined => "undetermined",
         }
     }
 }
@@ -161,6 +166,8 @@ pub fn pattern(
             }
         }
     }
+    let bottom_wall_n = groups.first().map_or(0, |g| g.2.len());
+    let top_axis_n = groups.last().map_or(0, |g| g.1.len());
     let layers: Vec<LayerTimes> = groups
         .into_iter()
         .map(|(all, axis, wall)| LayerTimes {
@@ -171,10 +178,14 @@ pub fn pattern(
         .collect();
     let bottom_wall = layers.first().and_then(|l| l.wall);
     let top_axis = layers.last().and_then(|l| l.axis);
-    let class = match (bottom_wall, top_axis) {
-        (None, _) => FlowClass::Funnel,
-        (Some(w), Some(a)) if w > a => FlowClass::Funnel,
-        _ => FlowClass::Mass,
+    let class = if discharges.is_empty() || bottom_wall_n == 0 || top_axis_n == 0 {
+        FlowClass::Undetermined
+    } else {
+        match (bottom_wall, top_axis) {
+            (None, _) => FlowClass::Funnel,
+            (Some(w), Some(a)) if w > a => FlowClass::Funnel,
+            _ => FlowClass::Mass,
+        }
     };
     Pattern {
         layers,
@@ -201,6 +212,10 @@ pub fn intermittency(discharges: &[Discharge], gate: f64) -> Intermittency {
     }
     let (lo, hi) = (discharges[n / 5].time, discharges[(4 * n) / 5].time);
     let windows = ((hi - lo) / WINDOW).floor() as usize;
+    if windows < 2 {
+        // Too short a steady part to have a spread of windowed rates.
+        return Intermittency::default();
+    }
     let mut counts = vec![0usize; windows.max(1)];
     for d in discharges.iter().filter(|d| d.time >= lo) {
         let k = ((d.time - lo) / WINDOW) as usize;
@@ -282,7 +297,7 @@ pub fn picture(
                     let layer = *layer_of.get(&snap.ids[i])?;
                     let (r, g, b) = COLOURS[layer];
                     // Depth cue: particles at the back are drawn a little darker.
-                    let shade = 1.0 - 0.35 * (p[1] / 0.05).clamp(0.0, 1.0);
+                    let shade = 1.0 - 0.35 * (p[1] / outline.depth).clamp(0.0, 1.0);
                     let c = RGBColor(
                         (r as f64 * shade) as u8,
                         (g as f64 * shade) as u8,
@@ -315,6 +330,7 @@ mod tests {
     fn outline() -> Outline {
         Outline {
             width: 0.14,
+            depth: 0.05,
             outlet_width: 0.04,
             outlet_height: 0.3,
             floor_rise: 0.0289,

@@ -219,6 +219,8 @@ impl Study for HopperStudy {
 
 /// What one packing of a configuration gave.
 struct Packing {
+    /// Its fill seed.
+    number: u32,
     rate: Option<f64>,
     rate_particles: Option<f64>,
     t50: Option<f64>,
@@ -229,6 +231,8 @@ struct Packing {
     status: String,
     /// (s after the gate, discharged fraction of the fill mass).
     curve: Vec<(f64, f64)>,
+    /// Particles at the start.
+    count: usize,
     /// The flow stopped before the end with particles left (a stable heap).
     stopped_with_heap: bool,
     pattern: Option<flow_pattern::Pattern>,
@@ -238,7 +242,10 @@ struct Packing {
 struct ConfigRuns {
     config: Config,
     origin: String,
+    /// The packings that ran to their end.
     packings: Vec<Packing>,
+    /// Those that stopped (runaway numerics): left out of every figure.
+    stopped: Vec<(u32, String)>,
     first: Option<Frames>,
 }
 
@@ -274,7 +281,8 @@ fn load_packing(run: &Finished) -> Result<(Packing, Frames), Failure> {
     let last = events.last().map_or(gate, |e| e.time);
     let snaps = run.snapshots()?;
     let density = scene.materials.first().map_or(1.0, |m| m.density);
-    let mass = fill / h.fill.count.max(1) as f64;
+    let count = run.number(&["particles_at_start"]).unwrap_or(0.0) as usize;
+    let mass = fill / count.max(1) as f64;
     let radius = (3.0 * mass / (4.0 * std::f64::consts::PI * density)).cbrt();
     let diameter = 2.0 * radius;
     let at_gate = snaps.iter().find(|s| s.time >= gate - 1e-9);
@@ -292,6 +300,7 @@ fn load_packing(run: &Finished) -> Result<(Packing, Frames), Failure> {
     let flow = |k: &str| run.number(&["flow", k]);
     Ok((
         Packing {
+            number: 0,
             rate: flow("steady_rate_kg_s"),
             rate_particles: flow("steady_rate_particles_s"),
             t50: flow("t50_s"),
@@ -301,6 +310,7 @@ fn load_packing(run: &Finished) -> Result<(Packing, Frames), Failure> {
             ke_at_gate: run.number(&["kinetic_energy_at_gate_j"]),
             status: run.status().to_string(),
             curve,
+            count,
             stopped_with_heap: left > 0.0 && end - last > 0.3,
             intermittency: flow_pattern::intermittency(&events, gate),
             pattern,
@@ -317,17 +327,23 @@ fn collect(ctx: &Ctx, runs: &Runs) -> Result<Vec<ConfigRuns>, Failure> {
     let mut out = Vec::new();
     for config in Config::all() {
         let mut packings = Vec::new();
+        let mut stopped = Vec::new();
         let mut first = None;
         for p in 1..=config.packings(ctx) {
             if let Some(run) = runs.get(&config.case_name(p)) {
-                let (pk, frames) = load_packing(run)?;
+                if !run.status().starts_with("finished") {
+                    stopped.push((p, run.status().to_string()));
+                    continue;
+                }
+                let (mut pk, frames) = load_packing(run)?;
+                pk.number = p;
                 packings.push(pk);
-                if p == 1 {
+                if first.is_none() {
                     first = Some(frames);
                 }
             }
         }
-        if packings.is_empty() {
+        if packings.is_empty() && stopped.is_empty() {
             continue;
         }
         let origin = config.case(ctx, 1)?.origin.replace(", fill seed 1", "");
@@ -335,6 +351,7 @@ fn collect(ctx: &Ctx, runs: &Runs) -> Result<Vec<ConfigRuns>, Failure> {
             config,
             origin,
             packings,
+            stopped,
             first,
         });
     }
@@ -438,8 +455,8 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
              finished ones are kept). The checks below use what has been run.\n",
             missing.join("; ")
         );
-        checks.push(Check::report(
-            "every hopper case run",
+        checks.push(check(
+            "every hopper case run".into(),
             "all packings of every case".into(),
             format!("missing: {}", missing.join("; ")),
             false,
@@ -474,20 +491,37 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
                 "finished".into()
             }
         );
-        for (k, p) in c.packings.iter().enumerate() {
+        checks.push(Check::assert(
+            format!("{}: every packing ran to its end", c.config.label()),
+            "no run stopped by the overlap, energy or NaN checks".into(),
+            if c.stopped.is_empty() {
+                "all finished".into()
+            } else {
+                c.stopped
+                    .iter()
+                    .map(|(p, s)| format!("packing {p}: {s}"))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            },
+            c.stopped.is_empty(),
+        ));
+        for p in &c.packings {
             let key = |q: &str| format!("hopper/{}/{q}", c.config.slug());
-            let packing = k as u32 + 1;
-            for (q, v) in [
-                ("rate_kg_s", p.rate),
-                ("t50_s", p.t50),
-                ("residual_fraction", Some(p.residual)),
-                ("peak_overlap", Some(p.peak_overlap)),
+            // Floors: one particle of the fill for the residual, 0.1 % of the radius for
+            // the peak overlap; rates and times have the packings' spread.
+            let one = 1.0 / p.count.max(1) as f64;
+            for (q, v, floor) in [
+                ("rate_kg_s", p.rate, 0.0),
+                ("t50_s", p.t50, 0.0),
+                ("residual_fraction", Some(p.residual), one),
+                ("peak_overlap", Some(p.peak_overlap), 1e-3),
             ] {
                 if let Some(value) = v {
                     metrics.push(Metric {
                         key: key(q),
-                        packing,
+                        packing: p.number,
                         value,
+                        floor,
                     });
                 }
             }
@@ -722,7 +756,7 @@ fn flow_pattern_section(
          axis particles, or never (last in, first out: a channel over the outlet drains the top \
          first while the sides stand); otherwise *mass flow* (first in, first out). Stagnant: \
          the fraction of the fill that never left and moved less than one diameter. \
-         Intermittency: the discharge counted in {} s windows over the steady part (20 to 80 %), \
+         Intermittency: the discharge counted in {} s windows over the steady part (the 20th to the 80th percentile of the discharges), \
          its coefficient of variation (CV) beside that of a Poisson stream of the same mean \
          rate, and stoppages: pauses between discharges longer than {} s before 90 % of the \
          discharge (arches that form and break).\n",
@@ -742,6 +776,7 @@ fn flow_pattern_section(
             .filter_map(|p| p.pattern.as_ref())
             .collect();
         let funnel = pats.iter().filter(|p| p.class == FlowClass::Funnel).count();
+        let mass = pats.iter().filter(|p| p.class == FlowClass::Mass).count();
         let Some(first) = pats.first() else {
             continue;
         };
@@ -754,8 +789,13 @@ fn flow_pattern_section(
             c.config.label(),
             if funnel * 2 > pats.len() {
                 format!("funnel ({funnel} of {})", pats.len())
+            } else if mass * 2 > pats.len() {
+                format!("mass ({mass} of {})", pats.len())
             } else {
-                format!("mass ({} of {})", pats.len() - funnel, pats.len())
+                format!(
+                    "undetermined (mass {mass}, funnel {funnel} of {})",
+                    pats.len()
+                )
             },
             layers.join(", "),
             first
@@ -883,7 +923,7 @@ fn restitution_section(ctx: &Ctx) -> Result<String, Failure> {
         let density = material.density;
         let r = (3.0 * m / (4.0 * std::f64::consts::PI * density)).cbrt();
         for wall in [false, true] {
-            let (e, tc) = impact(&material, r, scene.time_step, wall)?;
+            let (e, tc) = impact(scene, &material, r, wall)?;
             let label = match (kind, values) {
                 (Kind::Dodecahedra, _) => "dodecahedra's mass (e 0.4)",
                 (_, Values::Paper) => "beads (e 0.4)",
@@ -903,11 +943,12 @@ fn restitution_section(ctx: &Ctx) -> Result<String, Failure> {
 
 /// Restitution and contact time of a head-on impact at 0.5 m/s.
 fn impact(
+    hopper: &Scene,
     material: &dem_core::physics::material::Material,
     r: f64,
-    dt: f64,
     wall: bool,
 ) -> Result<(f64, f64), Failure> {
+    let dt = hopper.time_step;
     use dem_core::scene::{ParticleSource, Shape, Wall, WallShape};
     use dem_core::{Backend, Fields};
     let v0 = 0.5;
@@ -926,6 +967,7 @@ fn impact(
     )?;
     scene.time_step = dt;
     scene.materials = vec![material.clone()];
+    scene.contact = hopper.contact.clone();
     if wall {
         scene.particles = vec![ball(r + gap, -v0)];
         scene.walls = vec![Wall {

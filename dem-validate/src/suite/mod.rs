@@ -115,6 +115,13 @@ pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
             "--packings 0: give at least one packing per case".into(),
         ));
     }
+    if args.write_baseline && (!args.quick || !args.only.is_empty()) {
+        return Err(Failure::BadInput(
+            "--write-baseline: the baseline is of the whole quick suite\n  fix: run \
+             `dem-validate suite --quick --packings 3 --write-baseline` without --only"
+                .into(),
+        ));
+    }
     let all = studies();
     for name in &args.only {
         if !all.iter().any(|s| s.name() == name) {
@@ -142,11 +149,12 @@ pub fn suite(args: SuiteArgs) -> Result<(), Failure> {
         eprintln!("suite: analysing {}", s.name());
         sections.push(s.analyse(&ctx, &runs)?);
     }
+    let names: Vec<&str> = chosen.iter().map(|s| s.name()).collect();
     let baseline = if args.quick {
         Some(if args.write_baseline {
             baseline::write(&args.baseline, &sections, ctx.packings)?
         } else {
-            baseline::check(&args.baseline, &sections)?
+            baseline::check(&args.baseline, &sections, &names)?
         })
     } else {
         None

@@ -73,6 +73,9 @@ pub struct Metric {
     pub key: String,
     pub packing: u32,
     pub value: f64,
+    /// The smallest tolerance the baseline gives it (absolute): for figures
+    /// without a spread over packings, or whose spread is too small to measure.
+    pub floor: f64,
 }
 
 /// A markdown table of checks.
@@ -131,7 +134,11 @@ pub fn write(
         ctx.work.display(),
         ctx.jobs,
     );
-    let all: Vec<&Check> = sections.iter().flat_map(|s| s.checks.iter()).collect();
+    let all: Vec<&Check> = sections
+        .iter()
+        .flat_map(|s| s.checks.iter())
+        .chain(baseline.iter().flat_map(|b| b.checks.iter()))
+        .collect();
     let passed = all.iter().filter(|c| c.passed).count();
     let failed: Vec<&&Check> = all.iter().filter(|c| !c.passed).collect();
     let _ = writeln!(

@@ -366,6 +366,7 @@ fn normal_impacts(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failur
                         ),
                         packing: 1,
                         value: m.restitution,
+                        floor: 1e-3 * (m.restitution).abs(),
                     });
                 }
             }
@@ -455,6 +456,7 @@ fn oblique_impacts(t: &mut Table, ctx: &Ctx, metrics: &mut Vec<Metric>) -> Resul
                             key: "verification/oblique-linear/pull_excess".into(),
                             packing: 1,
                             value: (vt - vt_out) / j - 1.0,
+                            floor: 1e-3,
                         });
                     }
                 }
@@ -543,6 +545,7 @@ fn rolling_law(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failure> 
         key: "verification/rolling-5-7/final_ratio".into(),
         packing: 1,
         value: st.velocities[0][0] / v0,
+        floor: 1e-4,
     });
     t.note(
         "Friction on a plane",
@@ -807,6 +810,7 @@ fn tumbling(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failure> {
         key: "verification/tumbling/energy_error".into(),
         packing: 1,
         value: worst_e,
+        floor: 1e-7,
     });
     t.note(
         "Rigid-body rotation",
@@ -834,7 +838,14 @@ fn bounces(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failure> {
     };
     let e0 = energy(&b);
     let (mut count, mut was_touching, mut worst) = (0, false, 0.0f64);
+    let mut budget = 2_000_000u64; // far more steps than ten bounces take
     while count < 10 {
+        if budget == 0 {
+            return Err(Failure::Stopped(
+                "verification: the e = 1 sphere stopped bouncing before ten bounces".into(),
+            ));
+        }
+        budget = budget.saturating_sub(20);
         step(&mut b, 20)?;
         let touching = b.query(Fields::NONE).summary.contacts > 0;
         if was_touching && !touching {
@@ -858,6 +869,7 @@ fn bounces(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failure> {
         key: "verification/bounces-e1/energy_error".into(),
         packing: 1,
         value: worst,
+        floor: 1e-4,
     });
 
     let dt = 1e-5;
