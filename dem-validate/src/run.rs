@@ -337,7 +337,8 @@ fn drive(
         &format!("{}: discharge", model.name),
         &[(backend.describe(), curve)],
     )
-    .map_err(|e| Failure::Stopped(format!("{}: chart not written: {e}", svg.display())))?;
+    // The figures are written already: a chart that fails is a warning, not a stop.
+    .unwrap_or_else(|e| eprintln!("warning: {}: chart not written: {e}", svg.display()));
     eprintln!("wrote {}", out.display());
     if status.starts_with("finished") {
         Ok(())
