@@ -593,6 +593,61 @@ pub fn free_exponent(pts: &[(f64, f64)], k: f64, se_k: f64, d: f64) -> Option<(f
     ))
 }
 
+/// The exponent with k fitted too: ln W = ln A + n ln(D - k d), k chosen to
+/// minimise the residual of that line (golden section over 0 <= k < the
+/// smallest D / d). The uncertainty adds, to the line's standard error of n,
+/// half the range of n over the k whose residual sum of squares is within
+/// RSS_min (1 + 1 / (N - 3)) (a one-standard-error profile). Returns (n, se_n, k).
+pub fn joint_exponent(pts: &[(f64, f64)], d: f64) -> Option<(f64, f64, f64)> {
+    if pts.len() < 4 {
+        return None;
+    }
+    let line_at = |k: f64| -> Option<Line> {
+        let lg: Option<Vec<(f64, f64)>> = pts
+            .iter()
+            .map(|&(x, w)| (x - k * d > 0.0 && w > 0.0).then(|| ((x - k * d).ln(), w.ln())))
+            .collect();
+        line_fit(&lg?)
+    };
+    let rss = |k: f64| -> f64 {
+        line_at(k).map_or(f64::INFINITY, |l| {
+            pts.iter()
+                .map(|&(x, w)| (w.ln() - l.intercept - l.slope * (x - k * d).ln()).powi(2))
+                .sum()
+        })
+    };
+    let k_max = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min) / d - 0.05;
+    let (mut a, mut b) = (0.0, k_max.max(0.0));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..100 {
+        let (c, e) = (b - g * (b - a), a + g * (b - a));
+        if rss(c) < rss(e) {
+            b = e;
+        } else {
+            a = c;
+        }
+    }
+    let k = 0.5 * (a + b);
+    let best = line_at(k)?;
+    let limit = rss(k) * (1.0 + 1.0 / (pts.len() as f64 - 3.0));
+    let (mut lo, mut hi) = (best.slope, best.slope);
+    for i in 0..=400 {
+        let kk = k_max.max(0.0) * i as f64 / 400.0;
+        if rss(kk) <= limit {
+            if let Some(l) = line_at(kk) {
+                lo = lo.min(l.slope);
+                hi = hi.max(l.slope);
+            }
+        }
+    }
+    let profile = 0.5 * (hi - lo);
+    Some((
+        best.slope,
+        (best.se_slope.powi(2) + profile.powi(2)).sqrt(),
+        k,
+    ))
+}
+
 // ---------------------------------------------------------------- one run
 
 /// The steady rate of a run: a line through the cumulative discharged mass
@@ -932,26 +987,40 @@ fn series(ctx: &Ctx, p: &Plan, runs: &Runs, slot: bool) -> Result<SeriesOut, Fai
         fit.k > 0.0 && fit.k < 3.0,
     ));
     if let Some((n, se_n)) = free_exponent(&pts, fit.k, fit.se_k, D) {
-        let margin = (2.0 * se_n).max(0.1 * n0);
         let _ = writeln!(
             body,
-            "Free exponent: least squares of ln W against ln(D - k d) with k from the fit above; \
+            "Exponent with k from the fit above: least squares of ln W against ln(D - k d); \
              its uncertainty adds the fit's standard error and the change of n over k +- se_k: \
-             **n = {n:.2} +- {se_n:.2}** against {n0}. Asserted: |n - {n0}| <= max(2 se_n, 10 % \
-             of {n0}) = {margin:.2}.\n"
+             n = {n:.2} +- {se_n:.2} against {n0} (reported: this k came from a fit that fixed \
+             the exponent at {n0}, so it leans towards it).\n"
         );
-        // Two sizes fix the exponent exactly: nothing to assert then.
-        let check = if pts.len() >= 3 {
-            Check::assert
-        } else {
-            Check::report
-        };
-        checks.push(check(
-            format!("{kind}: Beverloo exponent"),
-            format!("{n0} within max(2 se, 10 %) = {margin:.2}"),
-            format!("{n:.2} +- {se_n:.2} ({} sizes)", pts.len()),
-            (n - n0).abs() <= margin,
-        ));
+    }
+    match joint_exponent(&pts, D) {
+        Some((n, se_n, k)) => {
+            let margin = (2.0 * se_n).max(0.1 * n0);
+            let _ = writeln!(
+                body,
+                "Exponent and k fitted together (k minimises the residual of the log-log line; \
+                 the uncertainty adds the line's standard error of n and the range of n over \
+                 the k within one standard error of the best residual): **n = {n:.2} +- \
+                 {se_n:.2}** (k = {k:.2}) against {n0}. Asserted: |n - {n0}| <= max(2 se_n, \
+                 10 % of {n0}) = {margin:.2}.\n"
+            );
+            checks.push(Check::assert(
+                format!("{kind}: Beverloo exponent (n and k fitted together)"),
+                format!("{n0} within max(2 se, 10 %) = {margin:.2}"),
+                format!("{n:.2} +- {se_n:.2}, k = {k:.2} ({} sizes)", pts.len()),
+                (n - n0).abs() <= margin,
+            ));
+        }
+        None => {
+            let _ = writeln!(
+                body,
+                "The exponent is not fitted with k free: {} sizes, and a free k needs at least \
+                 4 (the full suite has them).\n",
+                pts.len()
+            );
+        }
     }
     let file = format!("beverloo-{kind}.svg");
     let lin: Vec<(f64, f64)> = pts
@@ -1385,6 +1454,11 @@ mod tests {
             assert!(f.se_k < 1e-9 && f.se_constant < 1e-9);
             let (n_fit, se) = free_exponent(&pts, f.k, f.se_k, d).unwrap();
             assert!((n_fit - n).abs() < 1e-9 && se < 1e-9);
+            let (n_joint, _, k_joint) = joint_exponent(&pts, d).unwrap();
+            assert!(
+                (n_joint - n).abs() < 1e-4 && (k_joint - k).abs() < 1e-3,
+                "{n_joint} {k_joint}"
+            );
         }
     }
 
@@ -1405,6 +1479,11 @@ mod tests {
         assert!((f.constant - c).abs() < 3.0 * f.se_constant, "{f:?}");
         let (n_fit, se) = free_exponent(&pts, f.k, f.se_k, d).unwrap();
         assert!(se > 0.0 && (n_fit - n).abs() < 3.0 * se, "{n_fit} +- {se}");
+        let (n_joint, se_joint, k_joint) = joint_exponent(&pts, d).unwrap();
+        assert!(
+            (n_joint - n).abs() < 3.0 * se_joint && (k_joint - k).abs() < 1.0,
+            "{n_joint} +- {se_joint}, k {k_joint}"
+        );
     }
 
     #[test]
