@@ -176,8 +176,9 @@ impl Config {
         let n = scene.hopper.as_ref().map_or(0, |h| h.fill.count) as f64;
         Ok(Case {
             name: self.case_name(packing),
-            // A costly case's further packings wait for the cheap cases' ones.
-            round: packing * self.kind.cost() as u32,
+            // Every case's first packing first; then a costly case's further packings
+            // wait for the cheap cases' ones.
+            round: 1 + (packing - 1) * self.kind.cost() as u32,
             cost: n * scene.end_time / scene.time_step * self.kind.cost(),
             scene,
             origin: format!("{file}, {}", changes.join(", ")),
