@@ -1326,11 +1326,14 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
                 format!("{t9:.2} s"),
                 (t9 - l90).abs() <= tol90,
             ));
+            let (ll, llsd) = mean_sd(&LIGGGHTS_LEFT);
+            let tol_left = 3.0 * (lfsd * lfsd / ours.len() as f64 + llsd * llsd / 3.0).sqrt()
+                + MODEL_ALLOWANCE * ll;
             checks.push(Check::report(
                 "LIGGGHTS silo: left at 5 s",
-                "37-43 spheres".into(),
+                format!("{ll:.0} +- {tol_left:.0} spheres"),
                 format!("{lf:.0} +- {lfsd:.0}"),
-                (lf - 40.0).abs() <= 3.0 + 3.0 * lfsd.max(3.0),
+                (lf - ll).abs() <= tol_left,
             ));
         }
         let _ = writeln!(
@@ -1376,7 +1379,10 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
     let path = ctx.report.join(file);
     chart::discharge_chart(
         &path,
-        "LIGGGHTS silo (N = 2000, 5 d square orifice): discharged fraction",
+        &format!(
+            "LIGGGHTS silo (ours: {} spheres; LIGGGHTS: 2000; 5 d square orifice): discharged fraction",
+            p.silo.map_or(2000, |s| s.0)
+        ),
         &all,
     )
     .map_err(|e| Failure::Stopped(format!("{}: chart not written: {e}", path.display())))?;
