@@ -727,7 +727,11 @@ fn findings(
                 format!("{}: {name}", kind.label())
             },
             expect.into(),
-            format!("{said} (90 vs 60 for the first)"),
+            if kind == Kind::Dodecahedra {
+                format!("90 vs 60: {said}")
+            } else {
+                format!("60 vs 90: {said}")
+            },
             ok,
         ));
     }
