@@ -382,16 +382,26 @@ fn find(all: &[ConfigRuns], kind: Kind, angle: u32, values: Values) -> Option<&C
 }
 
 /// `a` flows faster than `b` by more than twice the standard error of the
-/// difference of their packing means (with one packing each: by any margin).
+/// difference of their packing means. A side with one packing has no spread of
+/// its own: it is given the other side's relative spread (same hopper, same
+/// kind of packing noise), and the text says so.
 fn faster(a: &ConfigRuns, b: &ConfigRuns) -> (bool, String) {
-    let (ma, sa, na) = a.rate();
-    let (mb, sb, nb) = b.rate();
+    let (ma, mut sa, na) = a.rate();
+    let (mb, mut sb, nb) = b.rate();
+    let mut borrowed = "";
+    if na < 2 && nb >= 2 {
+        sa = sb / mb.max(1e-300) * ma;
+        borrowed = ", the one-packing side given the other's relative spread";
+    } else if nb < 2 && na >= 2 {
+        sb = sa / ma.max(1e-300) * mb;
+        borrowed = ", the one-packing side given the other's relative spread";
+    }
     let se = (sa * sa / na.max(1) as f64 + sb * sb / nb.max(1) as f64).sqrt();
     let diff = ma - mb;
     (
         diff > 2.0 * se && na > 0 && nb > 0,
         format!(
-            "{:.4} vs {:.4} kg/s (difference {:+.1} %, {})",
+            "{:.4} vs {:.4} kg/s (difference {:+.1} %, {}{borrowed})",
             ma,
             mb,
             100.0 * diff / mb.max(1e-300),
