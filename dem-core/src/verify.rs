@@ -122,3 +122,41 @@ pub fn record_impact<B: Backend>(
         end: b.query(Fields::MOTION),
     })
 }
+
+/// A head-on impact in the standard set-up of the verification scenes: two
+/// spheres of radius `r` on the x axis (particle 0 on the left, 1 on the
+/// right), or one sphere (particle 0) falling along z onto a floor at z = 0.
+/// Returns the restitution (rebound over `approach`, the relative speed
+/// before contact) and the record.
+pub fn record_head_on<B: Backend>(
+    b: &mut B,
+    dt: f64,
+    steps: u64,
+    r: f64,
+    on_wall: bool,
+    approach: f64,
+) -> Result<(f64, ImpactRecord), RunError> {
+    let rec = if on_wall {
+        record_impact(
+            b,
+            dt,
+            steps,
+            |st| r - st.positions[0][2],
+            |st| st.velocities[0][2],
+        )?
+    } else {
+        record_impact(
+            b,
+            dt,
+            steps,
+            |st| 2.0 * r - (st.positions[1][0] - st.positions[0][0]),
+            |st| st.velocities[1][0] - st.velocities[0][0],
+        )?
+    };
+    let rebound = if on_wall {
+        rec.end.velocities[0][2]
+    } else {
+        rec.end.velocities[1][0] - rec.end.velocities[0][0]
+    };
+    Ok((rebound / approach, rec))
+}

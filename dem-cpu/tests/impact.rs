@@ -13,7 +13,7 @@
 mod common;
 use common::*;
 use dem_core::physics::contact_law::NormalModel;
-use dem_core::verify::record_impact;
+use dem_core::verify::record_head_on;
 use dem_core::Backend;
 
 struct Measured {
@@ -47,31 +47,9 @@ fn impact_with(normal: NormalModel, e: f64, dt: f64, on_wall: bool) -> (Measured
     let closed = Impact::for_law(normal, K, m_eff, e);
     let mut b = s.backend();
     let steps = (2.0 * closed.contact_time() / dt) as u64;
-    let rec = if on_wall {
-        record_impact(
-            &mut b,
-            dt,
-            steps,
-            |st| R - st.positions[0][2],
-            |st| st.velocities[0][2],
-        )
-    } else {
-        record_impact(
-            &mut b,
-            dt,
-            steps,
-            |st| 2.0 * R - (st.positions[1][0] - st.positions[0][0]),
-            |st| st.velocities[1][0] - st.velocities[0][0],
-        )
-    }
-    .unwrap();
-    let rebound = if on_wall {
-        rec.end.velocities[0][2]
-    } else {
-        rec.end.velocities[1][0] - rec.end.velocities[0][0]
-    };
+    let (restitution, rec) = record_head_on(&mut b, dt, steps, R, on_wall, rel_speed).unwrap();
     let m = Measured {
-        restitution: rebound / rel_speed,
+        restitution,
         contact_time: rec.contact_time,
         max_overlap: rec.max_overlap,
     };

@@ -13,7 +13,7 @@ use dem_core::scene::{
     ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
     Scene, Shape, Wall, WallShape,
 };
-use dem_core::verify::{record_impact, Impact};
+use dem_core::verify::{record_head_on, Impact};
 use dem_core::{Backend, Fields, Model, RunError, State};
 use dem_cpu::{CpuBackend, CpuOptions};
 use nalgebra::{UnitQuaternion, Vector3};
@@ -287,32 +287,11 @@ fn normal_impact(
     let closed = Impact::for_law(normal, K, m_eff, e);
     let mut b = bed.backend()?;
     let steps = (2.0 * closed.contact_time() / dt) as u64;
-    let rec = if on_wall {
-        record_impact(
-            &mut b,
-            dt,
-            steps,
-            |st| R - st.positions[0][2],
-            |st| st.velocities[0][2],
-        )
-    } else {
-        record_impact(
-            &mut b,
-            dt,
-            steps,
-            |st| 2.0 * R - (st.positions[1][0] - st.positions[0][0]),
-            |st| st.velocities[1][0] - st.velocities[0][0],
-        )
-    }
-    .map_err(stopped)?;
-    let rebound = if on_wall {
-        rec.end.velocities[0][2]
-    } else {
-        rec.end.velocities[1][0] - rec.end.velocities[0][0]
-    };
+    let (restitution, rec) =
+        record_head_on(&mut b, dt, steps, R, on_wall, rel_speed).map_err(stopped)?;
     Ok((
         ImpactRun {
-            restitution: rebound / rel_speed,
+            restitution,
             contact_time: rec.contact_time,
             max_overlap: rec.max_overlap,
         },
