@@ -118,19 +118,31 @@ pub fn write(
     let mut md = String::new();
     let command = std::env::args().skip(1).collect::<Vec<_>>().join(" ");
     let case_cpu = runs.values().fold(0.0, |s, r| s + r.wall_s);
+    let runs_made_by = if ctx.quick {
+        "dem-validate suite --quick"
+    } else {
+        "dem-validate suite"
+    };
     let _ = writeln!(
         md,
         "# Validation report{}\n\n\
-         Made by `dem-validate {command}` (`cargo run --release -p dem-validate -- {command}`).\n\n\
+         Made by `dem-validate {command}` (`cargo run --release -p dem-validate -- {command}`){}.\n\n\
          - Machine: {}.\n\
-         - Wall time of this invocation: {:.0} s; the {} scene runs took {:.0} s of one core each in all \
-         (finished runs found in `{}` are kept, so a resumed suite reuses them).\n\
+         - Wall time of this invocation: {:.0} s. The {} scene runs took {:.0} s of one core in all \
+         ({:.1} h), as measured by each run on a machine shared with other work; they are kept in \
+         `{}`, so a resumed suite reuses them.\n\
          - Scene runs: the CPU reference backend in f64, one thread per run, {} runs at once.\n",
         if ctx.quick { " (quick form)" } else { "" },
+        if ctx.run {
+            String::new()
+        } else {
+            format!(", from the runs made by `{runs_made_by}` (which runs what is missing and writes the same report)")
+        },
         machine(),
         wall,
         runs.len(),
         case_cpu,
+        case_cpu / 3600.0,
         ctx.work.display(),
         ctx.jobs,
     );
