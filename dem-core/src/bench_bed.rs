@@ -108,5 +108,6 @@ pub fn bed_of(n: usize, restitution: f64, particles: BedParticles) -> Scene {
         sinks: vec![],
         hopper: None,
         limits: Limits::default(),
+        end_when_still: None,
     }
 }

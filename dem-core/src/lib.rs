@@ -16,7 +16,8 @@
 //!    query, reset), its query types, stage timings, and what is shared by
 //!    the backends' step loops (restarts, the energy scale).
 //!
-//! [`tolerance`] derives what rounding a state to f32 may change in its
+//! [`ending`] says when a run has nothing left to simulate before its end
+//! time. [`tolerance`] derives what rounding a state to f32 may change in its
 //! forces (the tolerances of `dem-validate compare`). SI units throughout: m,
 //! kg, s, N. Driving a simulation takes a dozen lines; see the crate docs of
 //! `dem-cpu` for a complete example.
@@ -24,6 +25,7 @@
 pub mod backend;
 #[doc(hidden)]
 pub mod bench_bed;
+pub mod ending;
 pub mod error;
 pub mod model;
 pub mod physics;

@@ -11,8 +11,8 @@ use crate::walls::add_walls;
 use crate::walls::{WallTouch, Walls};
 use crate::CpuBackend;
 use dem_core::physics::contact_law::{
-    contact_force, effective_mass, sphere_sphere, ContactForce, ContactGeometry, ContactLaw,
-    TangentialModel,
+    contact_force, effective_mass, normal_contact_force, sphere_sphere, ContactForce,
+    ContactGeometry, ContactLaw, TangentialModel,
 };
 use dem_core::physics::material::MaterialTable;
 use dem_core::physics::narrow_phase::contact;
@@ -39,6 +39,10 @@ pub struct Laws<R: Real> {
     dt: R,
     inv_dt: R,
     pub gravity: Vector3<R>,
+    /// No contact of the scene can exert a torque (frictionless spheres without
+    /// rolling resistance: `dem_core::model::rotation_matters`): contacts take
+    /// the normal force alone.
+    pub torque_free: bool,
 }
 
 impl<R: Real> Laws<R> {
@@ -56,6 +60,7 @@ impl<R: Real> Laws<R> {
             dt: R::of(dt),
             inv_dt: R::of(1.0 / dt),
             gravity,
+            torque_free: false,
         }
     }
 
@@ -216,8 +221,12 @@ pub fn pair_contact<R: Real>(
     };
     let m_eff = effective_mass(a.mass, Some(b.mass));
     let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
-    let spring = spring.map(|(w, key)| w.slot(key));
-    let f = contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring);
+    let f = if laws.torque_free {
+        normal_contact_force(&geo, &a.vel, Some(&b.vel), &law)
+    } else {
+        let spring = spring.map(|(w, key)| w.slot(key));
+        contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring)
+    };
     let deepest = Deepest {
         ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
         a: a.id,

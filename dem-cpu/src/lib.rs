@@ -174,13 +174,14 @@ impl<R: Real> CpuBackend<R> {
             )));
         }
         let gravity = vec_of(model.gravity.into());
-        let laws = Laws::new(
+        let mut laws = Laws::new(
             &model.materials,
             model.contact.tangential,
             model.contact.rolling_resistance,
             model.time_step,
             gravity,
         );
+        laws.torque_free = !dem_core::model::rotation_matters(model);
         if !(options.skin.is_finite() && options.skin >= 0.0) {
             return Err(StartError::Scene(SceneError::new(
                 "CpuOptions::skin",

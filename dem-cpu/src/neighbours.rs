@@ -93,7 +93,8 @@ impl<R: Real> NeighbourList<R> {
             .any(|(p, a)| (p.pos - a).norm_squared() > limit2)
     }
 
-    pub fn rebuild(&mut self, particles: &[Particle<R>], walls: &Walls<R>) {
+    /// Lists for the particles and the walls in place at `time`.
+    pub fn rebuild(&mut self, particles: &[Particle<R>], walls: &Walls<R>, time: f64) {
         let n = particles.len();
         self.builds += 1;
         self.anchor = particles.iter().map(|p| p.pos).collect();
@@ -125,14 +126,15 @@ impl<R: Real> NeighbourList<R> {
             n,
             |i| {
                 walls
-                    .near(&particles[i].pos, particles[i].radius + skin)
+                    .near(&particles[i].pos, particles[i].radius + skin, time)
                     .count()
             },
             |i, out| {
-                for (slot, e) in out
-                    .iter_mut()
-                    .zip(walls.near(&particles[i].pos, particles[i].radius + skin))
-                {
+                for (slot, e) in out.iter_mut().zip(walls.near(
+                    &particles[i].pos,
+                    particles[i].radius + skin,
+                    time,
+                )) {
                     *slot = e;
                 }
             },
@@ -263,8 +265,9 @@ impl<R: Real> Grid<R> {
 
 impl<R: Real> CpuBackend<R> {
     pub(crate) fn rebuild_lists(&mut self) {
+        let time = self.time();
         self.pool
-            .install(|| self.lists.rebuild(&self.particles, &self.walls));
+            .install(|| self.lists.rebuild(&self.particles, &self.walls, time));
         if let Some(pairs) = &mut self.pairs {
             pairs.rebuild(&self.particles, &self.lists);
         }

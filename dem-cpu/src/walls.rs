@@ -10,7 +10,7 @@ use crate::forces::{Gathered, Laws, Scratch, SpringSwap, WALL_KEY};
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use dem_core::model::ModelWall;
-use dem_core::physics::contact_law::{contact_force, ContactGeometry};
+use dem_core::physics::contact_law::{contact_force, normal_contact_force, ContactGeometry};
 use dem_core::physics::geometry::{point_on_polygon, Region, WallElement};
 use dem_core::physics::narrow_phase::wall_contact;
 use dem_core::real::{vec_of, Real};
@@ -49,12 +49,21 @@ impl<R: Real> Walls<R> {
         out
     }
 
-    /// Elements whose distance from `p` is below `reach`, in element order.
-    pub fn near<'a>(&'a self, p: &'a Vector3<R>, reach: R) -> impl Iterator<Item = u32> + 'a {
+    /// Elements of the walls in place at `time` whose distance from `p` is
+    /// below `reach`, in element order: a removed gate leaves the contact
+    /// search at the first list rebuild after it has gone.
+    pub fn near<'a>(
+        &'a self,
+        p: &'a Vector3<R>,
+        reach: R,
+        time: f64,
+    ) -> impl Iterator<Item = u32> + 'a {
         self.elements
             .iter()
             .enumerate()
-            .filter(move |(_, e)| e.distance(p) < reach)
+            .filter(move |(i, e)| {
+                self.present(self.wall_of[*i] as usize, time) && e.distance(p) < reach
+            })
             .map(|(i, _)| i as u32)
     }
 
@@ -232,8 +241,12 @@ fn add_wall_contact<R: Real>(
     swap: Option<&mut SpringSwap<R>>,
 ) {
     let law = laws.resolve(laws.wall(me.material), me.mass);
-    let spring = swap.map(|w| w.slot(WALL_KEY | element as u64));
-    let f = contact_force(geo, &me.body(), None, me.mass, &law, spring);
+    let f = if laws.torque_free {
+        normal_contact_force(geo, &me.vel, None, &law)
+    } else {
+        let spring = swap.map(|w| w.slot(WALL_KEY | element as u64));
+        contact_force(geo, &me.body(), None, me.mass, &law, spring)
+    };
     sum.force += f.force_on_a;
     sum.torque += f.torque_on_a;
     sum.contacts += 1;

@@ -6,6 +6,8 @@
 use crate::discharge::{figures, FlowFigures};
 use crate::{backends, chart, default_out, io_failure, BackendChoice, Failure, Precision};
 use clap::Args;
+use dem_core::ending::StillWatch;
+use dem_core::model::{plan, Choice};
 use dem_core::{Backend, Fields, Model, StageTimes};
 use dem_cpu::{CpuOptions, DEFAULT_SKIN};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -78,6 +80,17 @@ struct RunSummary<'a> {
     particle_steps: f64,
     particle_steps_per_s: f64,
     stage_seconds: StageTimes,
+    /// Each stage's share of the step time.
+    stage_shares: Vec<(&'static str, f64)>,
+    /// The model the scene compiled into (`dem_core::model::plan`).
+    model: Vec<ModelChoice>,
+}
+
+#[derive(Serialize)]
+struct ModelChoice {
+    what: &'static str,
+    chosen: String,
+    why: String,
 }
 
 pub fn run(args: RunArgs) -> Result<(), Failure> {
@@ -113,12 +126,24 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     };
     // The backend takes the particles; keep what the report needs.
     let (count, mass) = (model.particles.len(), model.total_mass());
+    let watch = StillWatch::new(&model);
+    let plan = plan(&model);
     let scene = model.without_particles();
     let mut backend = backends::open(args.backend, args.precision, model, options)?;
+    let mut plan = plan;
+    plan.push(precision_choice(backend.as_ref(), args.precision));
     let model = scene;
     let out = args.out.clone().unwrap_or_else(|| default_out(&model.name));
     std::fs::create_dir_all(&out).map_err(|e| io_failure(&out, e))?;
-    drive(backend.as_mut(), &model, (count, mass), &out, &args)
+    drive(
+        backend.as_mut(),
+        &model,
+        &plan,
+        watch,
+        (count, mass),
+        &out,
+        &args,
+    )
 }
 
 struct Writers {
@@ -137,6 +162,8 @@ fn create(path: &Path) -> Result<BufWriter<File>, Failure> {
 fn drive(
     backend: &mut dyn Backend,
     model: &Model,
+    plan: &[Choice],
+    mut watch: Option<StillWatch>,
     (n0, fill_mass): (usize, f64),
     out: &Path,
     args: &RunArgs,
@@ -192,6 +219,9 @@ fn drive(
         backend.describe(),
         out.display()
     );
+    for c in plan {
+        eprintln!("  {c}");
+    }
 
     let started = Instant::now();
     let mut particle_steps = 0.0;
@@ -280,6 +310,17 @@ fn drive(
             record(backend, &mut w, step, true).map_err(write_err)?;
             break;
         }
+        if let Some(r) = watch
+            .as_mut()
+            .and_then(|w| w.still(backend).then(|| *w.rule()))
+        {
+            status = format!(
+                "finished: nothing moves any more (every particle slower than {:.2e} m/s for {} s)",
+                r.speed, r.duration
+            );
+            record(backend, &mut w, step, true).map_err(write_err)?;
+            break;
+        }
         record(backend, &mut w, step, false).map_err(write_err)?;
         bar.set_position(step);
         bar.set_message(format!(
@@ -313,6 +354,15 @@ fn drive(
         particle_steps,
         particle_steps_per_s: particle_steps / wall.max(1e-9),
         stage_seconds: backend.stage_times(),
+        stage_shares: shares(&backend.stage_times()),
+        model: plan
+            .iter()
+            .map(|c| ModelChoice {
+                what: c.what,
+                chosen: c.chosen.clone(),
+                why: c.why.clone(),
+            })
+            .collect(),
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(out.join("summary.json"), &json)
@@ -404,4 +454,37 @@ fn print_summary(s: &RunSummary) {
         "stages           {}",
         s.stage_seconds.report(|t| format!("{t:.1} s"))
     );
+    let shares: Vec<String> = s
+        .stage_shares
+        .iter()
+        .map(|(name, f)| format!("{name} {:.0} %", 100.0 * f))
+        .collect();
+    println!("step time        {}", shares.join(", "));
+}
+
+/// The floating-point type the backend computes in, and why.
+fn precision_choice(backend: &dyn Backend, asked: Option<Precision>) -> Choice {
+    let gpu = backend.describe().starts_with("gpu");
+    let (chosen, why) = match (asked, gpu) {
+        (Some(Precision::F32), false) => ("f32", "asked for: what the GPU computes, on the CPU"),
+        (Some(Precision::F32), true) => ("f32", "asked for; the GPU backend computes in f32"),
+        (Some(Precision::F64), _) => ("f64", "asked for: the accuracy reference"),
+        (None, true) => ("f32", "the GPU backend computes in f32"),
+        (None, false) => ("f64", "the CPU's default: the accuracy reference"),
+    };
+    Choice {
+        what: "precision",
+        chosen: chosen.into(),
+        why: why.into(),
+    }
+}
+
+/// Each stage's share of the step time, the stages that took any.
+fn shares(t: &StageTimes) -> Vec<(&'static str, f64)> {
+    let total: f64 = t.named().iter().map(|(_, s)| s).sum();
+    t.named()
+        .iter()
+        .filter(|(_, s)| *s > 0.0)
+        .map(|&(name, s)| (name, s / total))
+        .collect()
 }

@@ -349,3 +349,47 @@ fn polyhedra_from_a_shape_file_run_from_the_command_line() {
     let summary = read(&out.join("summary.json"));
     assert!(summary.contains("\"particles_left\": 2"), "{summary}");
 }
+
+#[test]
+fn a_run_prints_its_model_and_ends_once_nothing_moves() {
+    // A bead dropped 6 mm onto the floor, e = 0.45: its bounces are over in
+    // 2 v0 / g / (1 - e) = 0.13 s; once it has been slower than 1 % of sqrt(g d)
+    // (2.8 mm/s) for 0.1 s the run ends, long before its end time of 5 s.
+    let text = scene(MATERIAL, &bead_at(0.01), "").replace("end_time: 0.05", "end_time: 5.0");
+    let (o, out) = run_scene("still", &text, &["--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("rotation") && err.contains("integrated"),
+        "{err}"
+    );
+    assert!(err.contains("no polyhedron code runs"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let status = summary["status"].as_str().unwrap();
+    assert!(status.contains("nothing moves any more"), "{status}");
+    let t = summary["simulated_time_s"].as_f64().unwrap();
+    assert!((0.2..0.6).contains(&t), "ended at {t} s");
+    let model = summary["model"].as_array().unwrap();
+    let rotation = model.iter().find(|c| c["what"] == "rotation").unwrap();
+    assert_eq!(rotation["chosen"], "integrated", "friction turns the bead");
+    assert!(model
+        .iter()
+        .any(|c| c["what"] == "precision" && c["chosen"] == "f64"));
+    let shares: f64 = summary["stage_shares"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s[1].as_f64().unwrap())
+        .sum();
+    assert!((shares - 1.0).abs() < 1e-9, "stage shares sum to {shares}");
+
+    // Turned off, the same scene runs to its end time.
+    let off = text.replace("end_time: 5.0", "end_time: 0.8,\n    end_when_still: None");
+    let (o, out) = run_scene("still-off", &off, &["--threads", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    assert_eq!(summary["status"], "finished");
+    assert!((summary["simulated_time_s"].as_f64().unwrap() - 0.8).abs() < 1e-9);
+}

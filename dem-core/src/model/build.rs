@@ -7,7 +7,7 @@ use super::checks::{
     positive,
 };
 use super::shapes::ShapeTable;
-use super::{Model, ModelWall, ParticleInit};
+use super::{Model, ModelWall, ParticleInit, StillRule};
 use crate::error::SceneError;
 use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;
@@ -229,6 +229,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     check_shape_capacity(&shapes, &scene.contact)?;
     check_no_overlaps(&particles, &shapes, &walls)?;
     check_time_step(scene.time_step, &materials, &particles, &scene.contact)?;
+    let end_when_still = still_rule(scene, &particles, &walls)?;
 
     Ok(Model {
         name: scene.name.clone(),
@@ -245,8 +246,61 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         sinks,
         limits: scene.limits.clone(),
         gate_open_time,
+        end_when_still,
     })
 }
+
+/// The scene's `end_when_still` in numbers; `None` where it cannot apply (no
+/// gravity and no speed given: a drifting cloud is never "still").
+fn still_rule(
+    scene: &Scene,
+    particles: &[ParticleInit],
+    walls: &[ModelWall],
+) -> Result<Option<StillRule>, SceneError> {
+    let Some(still) = scene.end_when_still else {
+        return Ok(None);
+    };
+    positive(
+        "end_when_still.duration",
+        still.duration,
+        "give how long nothing must move, in s, e.g. 0.1",
+    )?;
+    let speed = match still.speed {
+        Some(v) => {
+            positive(
+                "end_when_still.speed",
+                v,
+                "give a speed in m/s, e.g. 0.001, or leave it out",
+            )?;
+            v
+        }
+        None => {
+            let d_min = 2.0
+                * particles
+                    .iter()
+                    .map(|p| p.radius)
+                    .fold(f64::INFINITY, f64::min);
+            let g = Vector3::from(scene.gravity).norm();
+            if !(g > 0.0 && d_min.is_finite()) {
+                return Ok(None);
+            }
+            STILL_FRACTION * (g * d_min).sqrt()
+        }
+    };
+    let after = walls
+        .iter()
+        .filter_map(|w| w.removed_at)
+        .fold(0.0, f64::max);
+    Ok(Some(StillRule {
+        speed,
+        duration: still.duration,
+        after,
+    }))
+}
+
+/// The default "still" speed as a fraction of sqrt(g d), the speed a particle
+/// gains falling half its diameter.
+pub const STILL_FRACTION: f64 = 0.01;
 
 pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWall, SceneError> {
     let name = if w.name.is_empty() {

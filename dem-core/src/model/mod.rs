@@ -7,9 +7,11 @@
 
 mod build;
 mod checks;
+mod plan;
 pub mod shapes;
 
 pub use checks::{MIN_STEPS_PER_CONTACT, START_OVERLAP_TOLERANCE};
+pub use plan::{plan, rotation_matters, Choice};
 
 use crate::error::SceneError;
 use crate::physics::geometry::WallElement;
@@ -64,6 +66,21 @@ pub struct Model {
     pub limits: Limits,
     /// When the hopper's gate opens, if there is one.
     pub gate_open_time: Option<f64>,
+    /// When the run may end early because nothing moves (`ending.rs`).
+    pub end_when_still: Option<StillRule>,
+}
+
+/// The scene's `end_when_still`, resolved: nothing moves once every particle
+/// is slower than `speed` for `duration`, counted from `after` (the last wall
+/// removal: until then something is still to happen).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StillRule {
+    /// m/s.
+    pub speed: f64,
+    /// s.
+    pub duration: f64,
+    /// s.
+    pub after: f64,
 }
 
 impl Model {
@@ -110,6 +127,7 @@ impl Model {
             sinks: self.sinks.clone(),
             limits: self.limits.clone(),
             gate_open_time: self.gate_open_time,
+            end_when_still: self.end_when_still,
         }
     }
 

@@ -184,14 +184,7 @@ pub fn contact_force<R: Real>(
     let v_rel = va - vb;
     let vn = v_rel.dot(&n);
 
-    // Normal: F_N = K_n delta - C_n (V_R . n), along n, raised to the floor (0 when
-    // clamped). A compare and select, which keeps a NaN (max would drop it).
-    let fn_raw = law.kn * geo.overlap - law.cn * vn;
-    let fn_mag = if fn_raw < law.normal_floor {
-        law.normal_floor
-    } else {
-        fn_raw
-    };
+    let fn_mag = normal_magnitude(geo.overlap, vn, law);
     let coulomb = law.friction * fn_mag.abs();
 
     let v_t = v_rel - n * vn;
@@ -268,6 +261,45 @@ pub fn contact_force<R: Real>(
         force_on_a,
         torque_on_a,
         torque_on_b,
+        normal_force: fn_mag,
+    }
+}
+
+/// The normal force F_N = K_n delta - C_n (V_R . n), raised to the law's floor
+/// (0 when clamped). A compare and select, which keeps a NaN (max would drop it).
+#[inline(always)]
+fn normal_magnitude<R: Real>(overlap: R, vn: R, law: &ContactLaw<R>) -> R {
+    let fn_raw = law.kn * overlap - law.cn * vn;
+    if fn_raw < law.normal_floor {
+        law.normal_floor
+    } else {
+        fn_raw
+    }
+}
+
+/// The force of a contact between frictionless spheres (or a frictionless
+/// sphere and a wall) without rolling resistance: the normal force alone, and
+/// no torque, since a sphere's normal points through its centre. The relative
+/// normal speed comes from the centres' velocities: a spin moves a sphere's
+/// surface only across the normal. `contact_force` gives the same force to
+/// rounding; this skips the tangential law and both torques (the model plan's
+/// "rotation: no torque", docs/PHYSICS.md).
+#[inline(always)]
+pub fn normal_contact_force<R: Real>(
+    geo: &ContactGeometry<R>,
+    va: &Vector3<R>,
+    vb: Option<&Vector3<R>>,
+    law: &ContactLaw<R>,
+) -> ContactForce<R> {
+    let v_rel = match vb {
+        Some(vb) => va - vb,
+        None => *va,
+    };
+    let fn_mag = normal_magnitude(geo.overlap, v_rel.dot(&geo.normal), law);
+    ContactForce {
+        force_on_a: geo.normal * fn_mag,
+        torque_on_a: Vector3::zeros(),
+        torque_on_b: Vector3::zeros(),
         normal_force: fn_mag,
     }
 }

@@ -42,6 +42,42 @@ pub struct Scene {
     pub hopper: Option<HopperSpec>,
     #[serde(default)]
     pub limits: Limits,
+    /// Ends the run before `end_time` once nothing moves any more; `None`
+    /// runs to `end_time` (or until every particle has left).
+    #[serde(default = "default_end_when_still")]
+    pub end_when_still: Option<Still>,
+}
+
+fn default_end_when_still() -> Option<Still> {
+    Some(Still::default())
+}
+
+/// "Nothing moves any more": every particle slower than `speed` (spin counted
+/// as |w| times the largest radius) for `duration`, after the last gate has gone.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Still {
+    /// m/s; `None`: 1 % of sqrt(g d) of the smallest particle (2.8 mm/s for the
+    /// lab hopper's 8 mm beads: such a bead moves a thirtieth of its diameter in
+    /// `duration`), and never in a scene without gravity.
+    #[serde(default)]
+    pub speed: Option<f64>,
+    /// s.
+    #[serde(default = "default_still_duration")]
+    pub duration: f64,
+}
+
+fn default_still_duration() -> f64 {
+    0.1
+}
+
+impl Default for Still {
+    fn default() -> Self {
+        Self {
+            speed: None,
+            duration: default_still_duration(),
+        }
+    }
 }
 
 impl Scene {

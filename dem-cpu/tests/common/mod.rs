@@ -121,6 +121,7 @@ impl Setup {
             sinks: vec![],
             hopper: None,
             limits: Limits::default(),
+            end_when_still: None,
         };
         Model::from_scene(&scene, "test").expect("test scene is valid")
     }

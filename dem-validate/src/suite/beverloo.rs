@@ -245,6 +245,7 @@ pub fn flat_box(b: &FlatBox) -> Scene {
         }],
         hopper: None,
         limits: Limits::default(),
+        end_when_still: Some(Default::default()),
     }
 }
 

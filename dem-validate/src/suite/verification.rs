@@ -98,6 +98,7 @@ impl Bed {
             sinks: vec![],
             hopper: None,
             limits: Limits::default(),
+            end_when_still: None,
         };
         Ok(Model::from_scene(&scene, "verification")?)
     }
