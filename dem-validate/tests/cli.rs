@@ -352,9 +352,11 @@ fn polyhedra_from_a_shape_file_run_from_the_command_line() {
 
 #[test]
 fn a_run_prints_its_model_and_ends_once_nothing_moves() {
-    // A bead dropped 6 mm onto the floor, e = 0.45: its bounces are over in
-    // 2 v0 / g / (1 - e) = 0.13 s; once it has been slower than 1 % of sqrt(g d)
-    // (2.8 mm/s) for 0.1 s the run ends, long before its end time of 5 s.
+    // A bead dropped 6 mm onto the floor (v0 = 0.34 m/s at the floor after
+    // 0.035 s), e = 0.45: its bounces last 2 v0 e / g / (1 - e) = 0.057 s more, so it
+    // is at rest at 0.092 s (the output samples every 0.01 s); once it has been
+    // slower than 1 % of sqrt(g d) (2.8 mm/s) for 0.1 s the run ends, at about
+    // 0.19 s, long before its end time of 5 s.
     let text = scene(MATERIAL, &bead_at(0.01), "").replace("end_time: 0.05", "end_time: 5.0");
     let (o, out) = run_scene("still", &text, &["--threads", "1"]);
     let err = String::from_utf8_lossy(&o.stderr);
@@ -369,7 +371,7 @@ fn a_run_prints_its_model_and_ends_once_nothing_moves() {
     let status = summary["status"].as_str().unwrap();
     assert!(status.contains("nothing moves any more"), "{status}");
     let t = summary["simulated_time_s"].as_f64().unwrap();
-    assert!((0.2..0.6).contains(&t), "ended at {t} s");
+    assert!((0.18..0.22).contains(&t), "ended at {t} s");
     let model = summary["model"].as_array().unwrap();
     let rotation = model.iter().find(|c| c["what"] == "rotation").unwrap();
     assert_eq!(rotation["chosen"], "integrated", "friction turns the bead");
