@@ -149,4 +149,19 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn a_scene_of_spheres_compiles_no_polyhedron_code() {
+        // The model plan's "spheres only: no polyhedron code runs", on the GPU:
+        // the sphere module carries only the stubs of polyhedra_absent.wgsl.
+        let (spheres, polyhedra) = (step_source(false), step_source(true));
+        assert!(!spheres.contains("fn poly_vertex("));
+        assert!(polyhedra.contains("fn poly_vertex("));
+        assert!(
+            spheres.len() * 3 < polyhedra.len() * 2,
+            "the sphere module is {} bytes, the polyhedron one {}",
+            spheres.len(),
+            polyhedra.len()
+        );
+    }
 }
