@@ -53,7 +53,7 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Print the summary to standard output (the validation suite runs cases silently).
+    /// Print the model plan and the summary (the validation suite runs cases silently).
     #[arg(skip = true)]
     pub print_summary: bool,
 }
@@ -219,8 +219,11 @@ fn drive(
         backend.describe(),
         out.display()
     );
-    for c in plan {
-        eprintln!("  {c}");
+    if args.print_summary {
+        // The suite's cases keep theirs in summary.json only.
+        for c in plan {
+            eprintln!("  {c}");
+        }
     }
 
     let started = Instant::now();
