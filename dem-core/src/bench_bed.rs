@@ -83,6 +83,7 @@ pub fn bed_of(n: usize, restitution: f64, particles: BedParticles) -> Scene {
         gravity: [0.0, 0.0, -9.81],
         time_step: DT,
         end_time: 1.0,
+        integrator: Default::default(),
         output: Output::default(),
         materials: vec![material.clone()],
         contact: ContactModel::default(),

@@ -1,5 +1,6 @@
-//! Integrate stage: velocity-Verlet half kicks and the drift of every
-//! particle, in parallel; spheres and isotropic polyhedra by the sphere rule,
+//! Integrate stage: the kicks and the drift of every particle, in parallel
+//! (velocity Verlet: a half kick before the drift and one after the forces;
+//! symplectic Euler: a whole kick before the drift); spheres and isotropic polyhedra by the sphere rule,
 //! anisotropic bodies by the NO_SQUISH free rotation (dem-core integrator.rs).
 //! Each pass reports the lowest id whose state is no longer finite.
 
@@ -9,9 +10,10 @@ use dem_core::real::Real;
 use rayon::prelude::*;
 
 impl<R: Real> CpuBackend<R> {
-    /// Half kicks, and report the first particle whose velocity is no longer finite.
-    pub(crate) fn half_kicks(&mut self) -> Option<u32> {
-        let half_dt = R::of(0.5 * self.model.time_step);
+    /// Kicks over `fraction` of the step, and report the first particle whose
+    /// velocity is no longer finite.
+    pub(crate) fn kicks(&mut self, fraction: f64) -> Option<u32> {
+        let half_dt = R::of(fraction * self.model.time_step);
         let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
         self.pool.install(|| {
             self.particles

@@ -269,11 +269,13 @@ impl<R: Real> CpuBackend<R> {
         self.energy_ceiling = self.mechanical_energy();
     }
 
-    /// One velocity-Verlet step: the step loop, stage by stage.
+    /// One step (velocity Verlet or symplectic Euler): the step loop, stage by stage.
     fn step_once(&mut self) -> Result<(), RunError> {
+        let (before, after) = self.model.integrator.kick_fractions();
         let t0 = Instant::now();
-        // The first half kick uses forces already checked finite (the second kick's check).
-        self.half_kicks();
+        // The first kick uses forces already checked finite (Verlet: the second
+        // kick's check); symplectic Euler's drift check catches a non-finite one.
+        self.kicks(before);
         let bad = self.drifts();
         self.steps += 1;
         let t1 = Instant::now();
@@ -292,7 +294,8 @@ impl<R: Real> CpuBackend<R> {
         self.compute_forces();
         let t4 = Instant::now();
         self.times.forces += (t4 - t3).as_secs_f64();
-        let bad = self.half_kicks();
+        // Symplectic Euler has no kick after the forces: it costs nothing there.
+        let bad = if after > 0.0 { self.kicks(after) } else { None };
         self.times.integrate += t4.elapsed().as_secs_f64();
         if let Some(id) = bad {
             return Err(self.non_finite(id));

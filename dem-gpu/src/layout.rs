@@ -32,7 +32,8 @@ pub struct Params {
     pub spring_slots: u32,
     /// Cells are counted from here (the middle of the particles at the start).
     pub grid_origin: [f32; 3],
-    pub _pad: f32,
+    /// 0: velocity Verlet; 1: symplectic Euler (`integrator.wgsl`, `kick_lengths`).
+    pub integrator: u32,
 }
 
 /// One particle's motion, f32.

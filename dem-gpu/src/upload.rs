@@ -13,6 +13,7 @@ use dem_core::error::{MachineError, SceneError, StartError};
 use dem_core::model::{Model, ParticleInit};
 use dem_core::physics::contact_law::TangentialModel;
 use dem_core::physics::geometry::WallElement;
+use dem_core::physics::integrator::Integrator;
 use dem_core::physics::pair_law::pair_laws as pair_laws_of;
 
 /// Tangential springs kept per particle (Cundall-Strack scenes only).
@@ -195,7 +196,10 @@ fn params(
         ct_ratio,
         spring_slots: if tangential == 1 { SPRING_SLOTS } else { 0 },
         grid_origin: origin,
-        _pad: 0.0,
+        integrator: match model.integrator {
+            Integrator::VelocityVerlet => 0,
+            Integrator::SymplecticEuler => 1,
+        },
     }
 }
 

@@ -235,6 +235,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         source: String::new(),
         gravity,
         time_step: scene.time_step,
+        integrator: scene.integrator,
         end_time: scene.end_time,
         output: scene.output.clone(),
         materials,

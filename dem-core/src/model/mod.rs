@@ -13,6 +13,7 @@ pub use checks::{MIN_STEPS_PER_CONTACT, START_OVERLAP_TOLERANCE};
 
 use crate::error::SceneError;
 use crate::physics::geometry::WallElement;
+use crate::physics::integrator::Integrator;
 use crate::physics::material::MaterialTable;
 use crate::physics::shape::ParticleShape;
 use crate::scene::{ContactModel, Limits, Output, Scene, Sink};
@@ -52,6 +53,7 @@ pub struct Model {
     pub source: String,
     pub gravity: Vector3<f64>,
     pub time_step: f64,
+    pub integrator: Integrator,
     pub end_time: f64,
     pub output: Output,
     pub materials: MaterialTable,
@@ -100,6 +102,7 @@ impl Model {
             source: self.source.clone(),
             gravity: self.gravity,
             time_step: self.time_step,
+            integrator: self.integrator,
             end_time: self.end_time,
             output: self.output.clone(),
             materials: self.materials.clone(),

@@ -1,15 +1,43 @@
-//! Explicit time integration: velocity Verlet (kick-drift-kick).
+//! Explicit time integration: velocity Verlet (kick-drift-kick, the
+//! default) or symplectic Euler (kick-drift), built from the same kicks,
+//! drift and NO_SQUISH rotation.
 //!
-//! Chosen over symplectic Euler because it gives positions and velocities at
-//! the same instant (so kinetic energy is reported without a half-step lag),
-//! is second order for the conservative part, and is what LIGGGHTS
-//! (`fix nve/sphere`) uses, so the two codes integrate the same way. It needs
-//! one force evaluation per step, like symplectic Euler. docs/PHYSICS.md.
+//! Velocity Verlet is the default because it gives positions and velocities
+//! at the same instant (so kinetic energy is reported without a half-step
+//! lag), is second order for the conservative part, and is what LIGGGHTS
+//! (`fix nve/sphere`) uses. Symplectic Euler is what EDEM and many other DEM
+//! codes use. Both need one force evaluation per step and step the same
+//! positions (the leapfrog); they differ in the first kick and in the velocity
+//! reported at the end of a step. docs/PHYSICS.md, "Integrators".
 
 use crate::real::Real;
 use nalgebra::{UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
-/// First half of a step: v += a dt/2, w += alpha dt/2.
+/// The time integrator a scene chooses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Integrator {
+    /// v += a dt/2, x += v dt, forces, v += a dt/2: second order, positions and
+    /// velocities at the same instant.
+    #[default]
+    VelocityVerlet,
+    /// v += a(x_n) dt, x += v dt: first order; the velocity reported at the end of
+    /// a step is the one that moved the particle over it (half a step behind the position).
+    SymplecticEuler,
+}
+
+impl Integrator {
+    /// The kicks before the drift and after the force pass, as fractions of the step.
+    pub fn kick_fractions(self) -> (f64, f64) {
+        match self {
+            Integrator::VelocityVerlet => (0.5, 0.5),
+            Integrator::SymplecticEuler => (1.0, 0.0),
+        }
+    }
+}
+
+/// A kick over `half_dt` (half the step for velocity Verlet, the whole step
+/// for symplectic Euler): v += a half_dt, w += alpha half_dt.
 #[inline(always)]
 pub fn half_kick<R: Real>(
     vel: &mut Vector3<R>,
@@ -41,9 +69,9 @@ pub fn drift<R: Real>(
     }
 }
 
-/// First half of a step for the spin of a body whose principal moments
-/// `inv_inertia` (inverses, body frame) differ: w += R I^-1 R^T T dt/2, the
-/// orientation held fixed during the kick.
+/// A kick of the spin of a body whose principal moments `inv_inertia`
+/// (inverses, body frame) differ: w += R I^-1 R^T T half_dt, the orientation
+/// held fixed during the kick.
 #[inline(always)]
 pub fn half_kick_spin<R: Real>(
     omega: &mut Vector3<R>,
@@ -111,6 +139,86 @@ mod tests {
         }
         assert_relative_eq!(x, Vector3::new(1.0, 0.0, 2.0 - 9.81 / 2.0), epsilon = 1e-10);
         assert_relative_eq!(v, Vector3::new(1.0, 0.0, 2.0 - 9.81), epsilon = 1e-10);
+    }
+
+    /// One step of `scheme` for a point mass of unit mass under `accel`, as the
+    /// backends compose it: a kick, the drift, the force, a kick (if any).
+    fn step_point(
+        scheme: Integrator,
+        x: &mut Vector3<f64>,
+        v: &mut Vector3<f64>,
+        a: &mut Vector3<f64>,
+        accel: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+        dt: f64,
+    ) {
+        let (before, after) = scheme.kick_fractions();
+        let (mut w, mut q, z) = (Vector3::zeros(), UnitQuaternion::identity(), Vector3::zeros());
+        half_kick(v, &mut w, a, &z, 1.0, 1.0, before * dt);
+        drift(x, &mut q, v, &w, dt);
+        *a = accel(x);
+        if after > 0.0 {
+            half_kick(v, &mut w, a, &z, 1.0, 1.0, after * dt);
+        }
+    }
+
+    #[test]
+    fn symplectic_euler_falls_half_a_step_ahead_of_the_exact_parabola() {
+        // x_n = x_0 + v_0 t_n + g dt^2 n (n + 1) / 2 = exact + g dt t_n / 2: a
+        // first-order position error, the exact velocity at whole steps.
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let v0 = Vector3::new(1.0, 0.0, 2.0);
+        for dt in [1e-3f64, 5e-4] {
+            let (mut x, mut v, mut a) = (Vector3::zeros(), v0, g);
+            let n = (1.0 / dt).round() as usize;
+            for _ in 0..n {
+                step_point(Integrator::SymplecticEuler, &mut x, &mut v, &mut a, |_| g, dt);
+            }
+            let t = n as f64 * dt;
+            let exact = v0 * t + g * (t * t / 2.0);
+            // Rounding over n additions of O(1) numbers: ~1e-13.
+            assert_relative_eq!(x - exact, g * (dt * t / 2.0), epsilon = 1e-10);
+            assert_relative_eq!(v, v0 + g * t, epsilon = 1e-10);
+        }
+    }
+
+    /// Largest spread over `steps` steps of the oscillator x'' = -w^2 x (w = 1,
+    /// x_0 = 1) of the scheme's conserved modified energy, and the largest |x|.
+    fn oscillator(scheme: Integrator, dt: f64, steps: usize) -> (f64, f64) {
+        let k = Vector3::new(1.0, 0.0, 0.0);
+        let (mut x, mut v) = (k, Vector3::zeros());
+        let mut a = -x;
+        // The shadow energies, exact for the linear map of each scheme:
+        // symplectic Euler v^2 + x^2 - dt x v (v after the kick, x after the
+        // drift); velocity Verlet v^2 / (1 - dt^2 / 4) + x^2.
+        let modified = |x: &Vector3<f64>, v: &Vector3<f64>| match scheme {
+            Integrator::SymplecticEuler => v.dot(v) + x.dot(x) - dt * x.dot(v),
+            Integrator::VelocityVerlet => v.dot(v) / (1.0 - dt * dt / 4.0) + x.dot(x),
+        };
+        let (mut lo, mut hi, mut far) = (f64::MAX, f64::MIN, 0.0f64);
+        for _ in 0..steps {
+            step_point(scheme, &mut x, &mut v, &mut a, |x| -x, dt);
+            let h = modified(&x, &v);
+            (lo, hi, far) = (lo.min(h), hi.max(h), far.max(x.norm()));
+        }
+        (hi - lo, far)
+    }
+
+    #[test]
+    fn both_schemes_keep_a_modified_energy_of_the_oscillator_below_w_dt_2() {
+        for scheme in [Integrator::VelocityVerlet, Integrator::SymplecticEuler] {
+            for dt in [0.01, 0.5, 1.0, 1.9] {
+                // The modified energy (about 1) is kept to rounding: 1e-5 steps
+                // of 1e-16 each at worst.
+                let (spread, far) = oscillator(scheme, dt, 100_000);
+                assert!(spread < 1e-10, "{scheme:?} w dt = {dt}: spread {spread:e}");
+                // Bounded amplitude: at most 1 / sqrt(1 - dt^2 / 4) (3.2 at 1.9).
+                assert!(far < 1.0 / (1.0 - dt * dt / 4.0).sqrt() + 1e-9, "{far}");
+            }
+            // Beyond w dt = 2 the map's eigenvalues leave the unit circle: at 2.1
+            // the larger is 1.88 in size, so 100 steps grow x by about 1e27.
+            let (_, far) = oscillator(scheme, 2.1, 100);
+            assert!(far > 1e20, "{scheme:?} stayed at {far} beyond w dt = 2");
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@ pub mod hopper;
 pub mod shape_files;
 
 use crate::physics::contact_law::{NormalModel, TangentialModel};
+pub use crate::physics::integrator::Integrator;
 use crate::physics::material::Material;
 pub use crate::physics::polyhedron::PlatonicSolid;
 use serde::{Deserialize, Serialize};
@@ -26,6 +27,9 @@ pub struct Scene {
     pub time_step: f64,
     /// s.
     pub end_time: f64,
+    /// The time integrator: `VelocityVerlet` (default) or `SymplecticEuler`.
+    #[serde(default)]
+    pub integrator: Integrator,
     #[serde(default)]
     pub output: Output,
     pub materials: Vec<Material>,

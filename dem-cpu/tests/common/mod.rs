@@ -4,7 +4,7 @@
 use dem_core::physics::contact_law::{NormalModel, TangentialModel};
 use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
-    ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
+    ContactModel, Integrator, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
     Scene, Shape, Wall, WallShape,
 };
 use dem_core::{Backend, Fields, Model, State};
@@ -84,6 +84,7 @@ pub struct Setup {
     pub tangential: TangentialModel,
     pub rolling: bool,
     pub polyhedra: PolyhedronContact,
+    pub integrator: Integrator,
 }
 
 impl Setup {
@@ -98,6 +99,7 @@ impl Setup {
             tangential: TangentialModel::StickSlip,
             rolling: false,
             polyhedra: PolyhedronContact::SeparatingAxis,
+            integrator: Integrator::VelocityVerlet,
         }
     }
 
@@ -108,6 +110,7 @@ impl Setup {
             gravity: self.gravity,
             time_step: self.dt,
             end_time: 1.0,
+            integrator: self.integrator,
             output: Output::default(),
             materials: vec![self.material.clone()],
             contact: ContactModel {

@@ -28,7 +28,8 @@ struct Params {
     // The grid's origin (the middle of the particles at the start): cells are
     // counted from it, so that f32 rounding of far coordinates stays small.
     grid_origin: vec3<f32>,
-    _pad: f32,
+    // 0: velocity Verlet; 1: symplectic Euler (integrator.wgsl, kick_lengths).
+    integrator: u32,
 }
 
 struct Particle {

@@ -1,7 +1,9 @@
-// The integrate stage: the step's clock and velocity Verlet's kicks and
-// drift over every particle. The twin of dem-cpu's integrate stage
-// (dem-cpu/src/integrate.rs: half_kicks, drifts, then half_kicks after the
-// forces, in the order of lib.rs step_once), on integrator.wgsl (the twin of dem-core/src/physics/integrator.rs).
+// The integrate stage: the step's clock and the kicks and drift over every
+// particle (velocity Verlet: half kicks on both sides of the forces;
+// symplectic Euler: a whole kick before the drift, none after). The twin of
+// dem-cpu's integrate stage (dem-cpu/src/integrate.rs: kicks, drifts, then
+// kicks after the forces, in the order of lib.rs step_once), on
+// integrator.wgsl (the twin of dem-core/src/physics/integrator.rs).
 // Reads forces, info; writes particles (motion), status (step, failure bits).
 // The second kick also runs the step's overlap check (checks.wgsl) on the
 // forces it reads: one kernel, as the CPU checks right after its second kick.
@@ -15,11 +17,10 @@ fn integrate_clock() {
     atomicAdd(&status.step, 1u);
 }
 
-// A half kick of particle p by its force f (the CPU's half_kicks): the
+// A kick over half_dt of particle p by its force f (the CPU's kicks): the
 // isotropic kick, or the spin kick of a body whose moments differ.
-fn kick(p: Particle, f: Force, per_mass: vec4<f32>) -> Motion {
+fn kick(p: Particle, f: Force, per_mass: vec4<f32>, half_dt: f32) -> Motion {
     let mass = p.vel_mass.w;
-    let half_dt = 0.5 * params.dt;
     var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
     if (per_mass.w == 0.0) {
         return half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
@@ -29,7 +30,7 @@ fn kick(p: Particle, f: Force, per_mass: vec4<f32>) -> Motion {
     return m;
 }
 
-// First half kick and drift (the CPU's half_kicks then drifts).
+// The first kick and the drift (the CPU's kicks then drifts).
 @compute @workgroup_size(64)
 fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -39,7 +40,7 @@ fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     let p = particles[i];
     let mass = p.vel_mass.w;
     let per_mass = anisotropy(info[i].shape);
-    var m = kick(p, forces[i], per_mass);
+    var m = kick(p, forces[i], per_mass, kick_lengths(params.integrator, params.dt).x);
     if (per_mass.w == 0.0) {
         m = drift(m, params.dt);
     } else {
@@ -53,7 +54,8 @@ fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     }
 }
 
-// Second half kick, then the checks of the step (the CPU's half_kicks and check_overlap).
+// The kick after the forces (velocity Verlet's second half; symplectic Euler
+// has none), then the checks of the step (the CPU's kicks and check_overlap).
 @compute @workgroup_size(64)
 fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -63,11 +65,14 @@ fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     let p = particles[i];
     let f = forces[i];
     let mass = p.vel_mass.w;
-    let m = kick(p, f, anisotropy(info[i].shape));
-    particles[i].vel_mass = vec4<f32>(m.vel, mass);
-    particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
-    if (!(finite(m.vel) && finite(m.omega))) {
-        flag_non_finite(info[i].id);
+    let after = kick_lengths(params.integrator, params.dt).y;
+    if (after > 0.0) {
+        let m = kick(p, f, anisotropy(info[i].shape), after);
+        particles[i].vel_mass = vec4<f32>(m.vel, mass);
+        particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
+        if (!(finite(m.vel) && finite(m.omega))) {
+            flag_non_finite(info[i].id);
+        }
     }
     check_overlap(f);
 }

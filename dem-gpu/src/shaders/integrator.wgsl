@@ -1,4 +1,14 @@
-// Velocity Verlet: the WGSL twin of dem-core/src/physics/integrator.rs.
+// Velocity Verlet and symplectic Euler: the WGSL twin of dem-core/src/physics/integrator.rs.
+
+// The kicks before the drift and after the force pass, as lengths of time
+// (Integrator::kick_fractions times dt): integrator 0 is velocity Verlet
+// (dt/2, dt/2), 1 symplectic Euler (dt, 0).
+fn kick_lengths(integrator: u32, dt: f32) -> vec2<f32> {
+    if (integrator == 1u) {
+        return vec2<f32>(dt, 0.0);
+    }
+    return vec2<f32>(0.5 * dt, 0.5 * dt);
+}
 
 // A particle's motion as the integrator changes it.
 struct Motion {
@@ -8,7 +18,7 @@ struct Motion {
     orient: vec4<f32>,
 }
 
-// v += F/m dt/2 and w += T/I dt/2 (isotropic body).
+// v += F/m half_dt and w += T/I half_dt (isotropic body; half_dt is the kick's length).
 fn half_kick(m: Motion, force: vec3<f32>, torque: vec3<f32>, inv_mass: f32, inv_inertia: f32,
              half_dt: f32) -> Motion {
     var out = m;
@@ -17,7 +27,7 @@ fn half_kick(m: Motion, force: vec3<f32>, torque: vec3<f32>, inv_mass: f32, inv_
     return out;
 }
 
-// w += R I^-1 R^T T dt/2 for principal moments whose inverses are inv_inertia.
+// w += R I^-1 R^T T half_dt for principal moments whose inverses are inv_inertia.
 fn half_kick_spin(omega: vec3<f32>, torque: vec3<f32>, orient: vec4<f32>, inv_inertia: vec3<f32>,
                   half_dt: f32) -> vec3<f32> {
     let t_body = quat_rotate_inv(orient, torque);

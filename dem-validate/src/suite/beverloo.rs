@@ -197,6 +197,7 @@ pub fn flat_box(b: &FlatBox) -> Scene {
         gravity: [0.0, 0.0, -G],
         time_step: b.time_step,
         end_time: round_time(b.settle + b.discharge),
+        integrator: Default::default(),
         output: Output {
             interval: 0.01,
             trace_interval: Some(b.settle),

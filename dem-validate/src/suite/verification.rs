@@ -85,6 +85,7 @@ impl Bed {
             gravity: self.gravity,
             time_step: self.dt,
             end_time: 1.0,
+            integrator: Default::default(),
             output: Output::default(),
             materials: vec![self.material.clone()],
             contact: ContactModel {
