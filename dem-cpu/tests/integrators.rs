@@ -135,7 +135,10 @@ fn symplectic_euler_keeps_an_elastic_bounce_bounded_at_first_order() {
     for dt in [1e-6, 5e-7] {
         let euler = bounce_energy_error(Integrator::SymplecticEuler, dt);
         let bound = v_max * dt / z0 + (w0 * dt).powi(2);
-        assert!(euler < bound, "dt = {dt:e}: error {euler:e}, bound {bound:e}");
+        assert!(
+            euler < bound,
+            "dt = {dt:e}: error {euler:e}, bound {bound:e}"
+        );
     }
     // The first-order part is there: at 5e-7 s Euler's error is above the
     // Verlet one, whose kink part falls as dt^2 (0.7e-4 / 4 at most).

@@ -415,3 +415,60 @@ fn a_pile_of_dodecahedra_and_spheres_gives_the_cpus_forces() {
     // And the GPU steps it on without failing, its energy bounded.
     g.step(400).unwrap();
 }
+
+#[test]
+fn symplectic_euler_runs_on_the_gpu_as_on_the_cpu() {
+    // The head-on impact of the first test under symplectic Euler, then a fall
+    // onto a floor: the same leapfrog on both backends, so the same tolerances
+    // (rounding of the overlap integrated over the ~420-step contact).
+    let scene = format!(
+        r#"Scene(name: "impact", gravity: (0, 0, -9.81), time_step: 2e-7, end_time: 1,
+        integrator: SymplecticEuler, {BEADS}
+        particles: [
+            Particle(shape: Sphere(radius: 0.004), material: "bead", position: (-0.0041, 0, 0.01), velocity: (0.5, 0, 0)),
+            Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0041, 0, 0.01), velocity: (-0.5, 0, 0)),
+        ],
+        walls: [(shape: Plane(point: (0, 0, 0), normal: (0, 0, 1)))])"#
+    );
+    let Some((model, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    assert_eq!(
+        model.integrator,
+        dem_core::scene::Integrator::SymplecticEuler
+    );
+    // The same scene under Verlet: mid-contact its reported velocities differ
+    // from Euler's by a dt / 2, ~2e4 m/s^2 x 1e-7 s = 2e-3 m/s (the test fails
+    // if the GPU ignored the field).
+    let verlet_model = Model {
+        integrator: dem_core::scene::Integrator::VelocityVerlet,
+        ..model.clone()
+    };
+    let mut verlet = CpuBackend::<f32>::new(&verlet_model, CpuOptions::default()).unwrap();
+    let f = Fields::ALL;
+    // 1200 steps: the beads touch after ~1000 and are in the middle of their contact.
+    for (steps, in_contact) in [(1200, true), (800, false)] {
+        g.step(steps).unwrap();
+        c.step(steps).unwrap();
+        verlet.step(steps).unwrap();
+        let (sg, sc) = (g.query(f), c.query(f));
+        assert_eq!(sg.summary.contacts > 0, in_contact);
+        let dv = max_diff(&sg, &sc, |s| &s.velocities);
+        let dx = max_diff(&sg, &sc, |s| &s.positions);
+        assert!(dv < 1e-5, "velocities differ by {dv:e} m/s");
+        assert!(dx < 1e-9, "positions differ by {dx:e} m");
+        if in_contact {
+            let dv_verlet = max_diff(&sg, &verlet.query(f), |s| &s.velocities);
+            assert!(
+                dv_verlet > 5e-4,
+                "Euler and Verlet differ by {dv_verlet:e} m/s only"
+            );
+        }
+    }
+    let sg = g.query(f);
+    let v = sg.velocities[by_id(&sg)[0]][0];
+    assert!(
+        (v + 0.45 * 0.5).abs() < 0.01 * 0.5,
+        "rebound {v} m/s, e = 0.45 expects -0.225"
+    );
+}

@@ -2347,3 +2347,105 @@ fn sphere_polygon_and_point_on_polygon_agree_with_the_rust_rule() {
     r.at_least("on", 50);
     r.at_least("off", 50);
 }
+
+// ---------------------------------------------------------------------------
+// The integrators' kick lengths and a symplectic Euler run.
+
+/// Per case in: (x, v, w, dt) of a 1-D oscillator; out: (x, v) after
+/// `EULER_STEPS` symplectic Euler steps, and the kick lengths of both schemes.
+const EULER_STEPS: usize = 200;
+const EULER_KERNEL: &str = r#"
+@group(0) @binding(0) var<storage, read> inp: array<vec4<f32>>;
+@group(0) @binding(1) var<storage, read_write> outp: array<vec4<f32>>;
+
+@compute @workgroup_size(64)
+fn euler(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if (i >= arrayLength(&inp)) {
+        return;
+    }
+    let c = inp[i];
+    let dt = c.w;
+    let kicks = kick_lengths(1u, dt);
+    var m = Motion(vec3<f32>(c.x, 0.0, 0.0), vec3<f32>(c.y, 0.0, 0.0), vec3<f32>(0.0), vec4<f32>(0.0, 0.0, 0.0, 1.0));
+    var force = -c.z * c.z * m.pos;
+    for (var s = 0u; s < 200u; s++) {
+        m = half_kick(m, force, vec3<f32>(0.0), 1.0, 1.0, kicks.x);
+        m = drift(m, dt);
+        force = -c.z * c.z * m.pos;
+    }
+    outp[2u * i] = vec4<f32>(m.pos.x, m.vel.x, kicks.x, kicks.y);
+    let verlet = kick_lengths(0u, dt);
+    outp[2u * i + 1u] = vec4<f32>(verlet, 0.0, 0.0);
+}
+"#;
+
+#[test]
+fn symplectic_euler_kicks_and_steps_like_its_rust_twin() {
+    let Some(gpu) = Gpu::for_tests() else {
+        return;
+    };
+    // w dt from 0.01 to 1.9 (inside the limit of 2), amplitudes 1e-3 to 1.
+    let mut rng = SplitMix64::new(11);
+    let mut u = |a: f64, b: f64| a + (b - a) * rng.uniform();
+    let cases: Vec<[f32; 4]> = (0..64)
+        .map(|k| {
+            let w = 10.0f64.powf(u(-1.0, 3.0));
+            let w_dt = 0.01 + 1.89 * k as f64 / 63.0;
+            let x = 10.0f64.powf(u(-3.0, 0.0));
+            let v = x * w * u(-1.0, 1.0);
+            [x as f32, v as f32, w as f32, (w_dt / w) as f32]
+        })
+        .collect();
+    let source = compose(&[
+        include_str!("../src/shaders/common.wgsl"),
+        include_str!("../src/shaders/integrator.wgsl"),
+        EULER_KERNEL,
+    ]);
+    let (inp, out) = (
+        gpu.storage("euler in", &cases),
+        gpu.zeroed("euler out", (cases.len() * 2 * 16) as u64),
+    );
+    gpu.run_once(&source, "euler", &[&[&inp, &out]], cases.len() as u32);
+    let got: Vec<[f32; 4]> = gpu.read(&out, cases.len() * 2);
+    let scheme = integrator::Integrator::SymplecticEuler;
+    let (before, after) = scheme.kick_fractions();
+    let (vv_before, vv_after) = integrator::Integrator::VelocityVerlet.kick_fractions();
+    for (k, c) in cases.iter().enumerate() {
+        let (w, dt) = (c[2], c[3]);
+        // The kick lengths: products of dt by 1, 0 or 1/2, exact in f32.
+        assert_eq!(got[2 * k][2], (before as f32) * dt);
+        assert_eq!(got[2 * k][3], (after as f32) * dt);
+        assert_eq!(got[2 * k + 1][0], (vv_before as f32) * dt);
+        assert_eq!(got[2 * k + 1][1], (vv_after as f32) * dt);
+        // The same steps in Rust, f32.
+        let (mut x, mut v) = (Vector3::new(c[0], 0.0, 0.0), Vector3::new(c[1], 0.0, 0.0));
+        let (mut spin, mut q) = (Vector3::zeros(), UnitQuaternion::identity());
+        let mut f = x * (-w * w);
+        for _ in 0..EULER_STEPS {
+            let z = Vector3::zeros();
+            integrator::half_kick(&mut v, &mut spin, &f, &z, 1.0, 1.0, before as f32 * dt);
+            integrator::drift(&mut x, &mut q, &v, &spin, dt);
+            f = x * (-w * w);
+        }
+        // Each step rounds x and v by a few ulp and a fused multiply-add may
+        // round differently; the map is stable (|eigenvalues| = 1) so the
+        // differences add up, at worst linearly: 200 steps x ~4 eps of the
+        // amplitude (x0 / sqrt(1 - (w dt)^2 / 4), up to 3.2 x0 at w dt = 1.9).
+        let amplitude = (c[0] as f64).hypot(c[1] as f64 / w as f64)
+            / (1.0 - (w as f64 * dt as f64).powi(2) / 4.0).sqrt();
+        let tol = EULER_STEPS as f64 * 4.0 * f32::EPSILON as f64 * amplitude;
+        assert!(
+            (got[2 * k][0] as f64 - x[0] as f64).abs() < tol,
+            "case {k}: x {} vs {} (tol {tol:e})",
+            got[2 * k][0],
+            x[0]
+        );
+        assert!(
+            (got[2 * k][1] as f64 - v[0] as f64).abs() < tol * w as f64 * 2.0,
+            "case {k}: v {} vs {}",
+            got[2 * k][1],
+            v[0]
+        );
+    }
+}

@@ -152,7 +152,11 @@ mod tests {
         dt: f64,
     ) {
         let (before, after) = scheme.kick_fractions();
-        let (mut w, mut q, z) = (Vector3::zeros(), UnitQuaternion::identity(), Vector3::zeros());
+        let (mut w, mut q, z) = (
+            Vector3::zeros(),
+            UnitQuaternion::identity(),
+            Vector3::zeros(),
+        );
         half_kick(v, &mut w, a, &z, 1.0, 1.0, before * dt);
         drift(x, &mut q, v, &w, dt);
         *a = accel(x);
@@ -171,7 +175,14 @@ mod tests {
             let (mut x, mut v, mut a) = (Vector3::zeros(), v0, g);
             let n = (1.0 / dt).round() as usize;
             for _ in 0..n {
-                step_point(Integrator::SymplecticEuler, &mut x, &mut v, &mut a, |_| g, dt);
+                step_point(
+                    Integrator::SymplecticEuler,
+                    &mut x,
+                    &mut v,
+                    &mut a,
+                    |_| g,
+                    dt,
+                );
             }
             let t = n as f64 * dt;
             let exact = v0 * t + g * (t * t / 2.0);

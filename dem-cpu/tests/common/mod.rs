@@ -4,8 +4,8 @@
 use dem_core::physics::contact_law::{NormalModel, TangentialModel};
 use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
-    ContactModel, Integrator, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact, PolyhedronSize,
-    Scene, Shape, Wall, WallShape,
+    ContactModel, Integrator, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact,
+    PolyhedronSize, Scene, Shape, Wall, WallShape,
 };
 use dem_core::{Backend, Fields, Model, State};
 use dem_cpu::{CpuBackend, CpuOptions};
