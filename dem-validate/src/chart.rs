@@ -229,3 +229,184 @@ pub fn fit_chart(
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())
 }
+
+/// One curve of a log-log map: its points and where it broke down (x, class).
+pub struct MapSeries {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub breaks: Vec<(f64, String)>,
+}
+
+/// A log-log chart of `series` with vertical marks (x, label); breakdowns
+/// drawn as crosses along the top, each curve's own row, with the class's
+/// first letter. Points that are not positive and finite are left out.
+/// Without `text` (a bitmap: plotters has no font here) no words are drawn:
+/// no title, tick labels, legend or letters.
+pub fn log_map_on<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    (x_desc, y_desc): (&str, &str),
+    series: &[MapSeries],
+    marks: &[(f64, &str)],
+    text: bool,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let xs = series.iter().flat_map(|s| {
+        s.points
+            .iter()
+            .map(|p| p.0)
+            .chain(s.breaks.iter().map(|b| b.0))
+    });
+    let (x0, x1) = xs.fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+    let ys = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite() && *y > 0.0);
+    let (y0, y1) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+    let (y0, y1) = if y0 <= y1 {
+        (y0 / 3.0, y1 * 30.0)
+    } else {
+        (1e-6, 1.0)
+    };
+    let (x0, x1) = if x0 <= x1 {
+        (x0 / 1.3, x1 * 1.3)
+    } else {
+        (1e-3, 1.0)
+    };
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15);
+    if text {
+        builder
+            .caption(title, ("sans-serif", 20))
+            .x_label_area_size(40)
+            .y_label_area_size(70);
+    }
+    let mut chart = builder
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        .map_err(err)?;
+    if text {
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .draw()
+            .map_err(err)?;
+    } else {
+        chart
+            .configure_mesh()
+            .x_labels(0)
+            .y_labels(0)
+            .draw()
+            .map_err(err)?;
+    }
+    for &(x, label) in marks {
+        chart
+            .draw_series(LineSeries::new(
+                [(x, y0), (x, y1)],
+                BLACK.mix(0.4).stroke_width(1),
+            ))
+            .map_err(err)?;
+        if !text {
+            continue;
+        }
+        chart
+            .draw_series(std::iter::once(Text::new(
+                label.to_string(),
+                (x * 1.03, y0 * 1.5),
+                ("sans-serif", 13),
+            )))
+            .map_err(err)?;
+    }
+    for (k, s) in series.iter().enumerate() {
+        let colour = PALETTE[k % PALETTE.len()];
+        let style = if k >= PALETTE.len() {
+            colour.stroke_width(1)
+        } else {
+            colour.stroke_width(2)
+        };
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.1.is_finite() && p.1 > 0.0)
+            .collect();
+        let line = chart
+            .draw_series(LineSeries::new(pts.iter().copied(), style))
+            .map_err(err)?;
+        if text {
+            line.label(s.label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        }
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
+            .map_err(err)?;
+        // Each curve's breakdowns on a row of their own below the top.
+        let y = y1 / 1.6f64.powi(k as i32 + 1);
+        for (x, class) in &s.breaks {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (*x, y),
+                    5,
+                    colour.stroke_width(2),
+                )))
+                .map_err(err)?;
+            if !text {
+                continue;
+            }
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    class.chars().next().unwrap_or('?').to_string(),
+                    (*x * 1.06, y),
+                    ("sans-serif", 12).into_font().color(&colour),
+                )))
+                .map_err(err)?;
+        }
+    }
+    if text {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)
+}
+
+/// [`log_map_on`] as an SVG file.
+pub fn log_map(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    series: &[MapSeries],
+    marks: &[(f64, &str)],
+) -> Result<(), String> {
+    let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
+    log_map_on(root, title, axes, series, marks, true)
+}
+
+/// [`log_map_on`] as a PNG file without words (plotters' bitmap backend, written by `png`).
+pub fn log_map_png(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    series: &[MapSeries],
+    marks: &[(f64, &str)],
+) -> Result<(), String> {
+    let (w, h) = (900u32, 560u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        log_map_on(root, title, axes, series, marks, false)?;
+    }
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()
+        .and_then(|mut wr| wr.write_image_data(&buf))
+        .map_err(|e| e.to_string())
+}

@@ -8,6 +8,7 @@ mod chart;
 mod compare;
 mod discharge;
 mod run;
+mod stability;
 mod suite;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -63,6 +64,11 @@ enum Command {
     /// docs/validation/REPORT.md with its charts. Resumable: finished cases are kept.
     /// Exit code 1 when an asserted check fails.
     Suite(suite::SuiteArgs),
+    /// The stability map: each integrator, precision and shape with the step swept
+    /// from far below to beyond the critical step (restitution, elastic energy, rest,
+    /// peak overlap, tunnelling through a thin wall, a small hopper's flow rate,
+    /// degenerate polyhedron contacts), written as docs/validation/STABILITY.md.
+    Stability(stability::StabilityArgs),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +78,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::bench(args),
         Command::Compare(args) => compare::compare(args),
         Command::Suite(args) => suite::suite(args),
+        Command::Stability(args) => stability::stability(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

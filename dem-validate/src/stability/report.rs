@@ -1,0 +1,321 @@
+//! STABILITY.md: one section per question (a chart against dt / t_c, one
+//! curve per method and shape, breakdowns marked; a table), the convergence
+//! orders, the breakdown of each method, the degenerate contacts.
+
+use super::degenerate::Degenerate;
+use super::{hopper, tunnel, Method, Outcome, Row};
+use crate::chart::{self, MapSeries};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The questions in page order: (name, file slug, y axis, what the figure is).
+const QUESTIONS: [(&str, &str, &str, &str); 5] = [
+    (
+        "elastic bounce energy",
+        "bounce",
+        "largest |E - E0| / E0 in flight",
+        "An elastic (e = 1) body dropped 0.1 mm onto a floor, face down; the largest relative error of the mechanical energy in flight over the bounces (30; quick: 5). t_c = pi / w0 on the floor. Theory: both schemes are the same leapfrog, stable for w0 dt < 2, i.e. dt / t_c < 2 / pi = 0.64; below it the error is bounded (Verlet's O((w0 dt)^2) at the bounce's kink; symplectic Euler adds O(dt) because its reported velocity is half a step late: v g dt / 2).",
+    ),
+    (
+        "restitution",
+        "restitution",
+        "|e_measured - e| / e",
+        "Two bodies meeting head-on at 0.5 m/s each (dodecahedra face to face), e = 0.5, starting touching, no gravity. t_c is the pair's. Theory: the dashpot sees the half-step velocity in both schemes (the same leapfrog), a first-order error in dt / t_c (dem_core::verify::Impact::restitution_bound); the two schemes give the same restitution.",
+    ),
+    (
+        "peak overlap",
+        "overlap",
+        "|peak overlap / closed form - 1|",
+        "A body hitting a floor at 5 m/s (e = 0.9, dodecahedron face down): the deepest overlap against the closed form's delta_max (4.6 % of R for the sphere). The default overlap guard (10 % of the radius) stops runs that overshoot too deep (blow-up, overlap guard).",
+    ),
+    (
+        "rest on a plane",
+        "rest",
+        "residual speed sqrt(2 KE / m) (m/s)",
+        "A body placed face down on a plane, e = 0.4, mu = 0.35, g = 9.81: settled for 0.3 s (quick 0.1 s), then watched for 0.2 s (quick 0.05 s). 'rocks': it moved more than 1 um or turned more than 1e-4 rad while watched.",
+    ),
+    (
+        "tunnelling speed",
+        "tunnel",
+        "lowest passing speed / v*",
+        "A sphere fired at an infinitely thin square Polygon wall (e = 0.5), the overlap guard lifted. The normal of a polygon contact points from its closest point to the centre, so a sphere whose centre reaches the plane is pushed on through. v* is the speed whose closed-form largest overlap is R (the contact cannot stop a faster sphere, at any step). The figure: the lowest speed that passes at the worst of three phases of the step, over v*.",
+    ),
+];
+
+fn value(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3e}")
+    } else {
+        "-".into()
+    }
+}
+
+fn cell(r: &Row) -> String {
+    match &r.outcome {
+        Outcome::Fine => value(r.value),
+        Outcome::BlowUp(why) => format!("{} **blow-up** ({why})", value(r.value)),
+        o => format!("{} **{}**", value(r.value), o.label()),
+    }
+}
+
+fn curve_label(body: super::scenes::Body, m: Method) -> String {
+    format!("{}, {}", m.label(), body.label())
+}
+
+/// The slope of log error against log step between the two finest steps that ran.
+fn order(rows: &[&Row]) -> Option<f64> {
+    let fine: Vec<&&Row> = rows
+        .iter()
+        .filter(|r| r.outcome == Outcome::Fine && r.value.is_finite() && r.value > 0.0)
+        .collect();
+    if fine.len() < 2 {
+        return None;
+    }
+    let (a, b) = (fine[0], fine[1]);
+    Some((b.value / a.value).ln() / (b.ratio / a.ratio).ln())
+}
+
+/// Where a curve first broke, and how.
+fn breakdown(rows: &[&Row]) -> String {
+    match rows.iter().find(|r| r.outcome != Outcome::Fine) {
+        None => "none in the sweep".into(),
+        Some(r) => {
+            let why = match &r.outcome {
+                Outcome::BlowUp(w) => format!("blow-up ({w})"),
+                o => o.label().to_string(),
+            };
+            format!("dt / t_c = {:.3}: {why}", r.ratio)
+        }
+    }
+}
+
+pub fn write(
+    out: &Path,
+    rows: &[Row],
+    contacts: &[Degenerate],
+    quick: bool,
+    seconds: f64,
+) -> Result<(), String> {
+    let mut md = String::new();
+    let form = if quick { " --quick" } else { "" };
+    writeln!(md, "# The stability map").unwrap();
+    writeln!(
+        md,
+        "\nWritten by `dem-validate stability{form}` ({seconds:.0} s wall time); do not edit by hand. \
+         Every case runs on `CpuBackend<f64>` and `CpuBackend<f32>` with velocity Verlet and symplectic \
+         Euler (the scene's `integrator`), for spheres (R = 4 mm) and dodecahedra (circumradius 4.95 mm), \
+         1600 kg/m^3, K_n = 3.2e5 N/m. The step is given as dt / t_c, t_c the contact's duration in the \
+         closed form (dem_core::verify::Impact). **Rows with dt / t_c > 0.2 are outside what a user may \
+         run**: the load check refuses fewer than 5 steps per contact; the map builds those models at a \
+         legal step and sets `model.time_step` afterwards. Vertical lines: 0.2 (the load check) and 2 / pi \
+         (w0 dt = 2 at e = 1, the leapfrog's limit)."
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "\nBreakdowns: **blow-up** (a non-finite state or the overlap guard stopped the run), **energy \
+         gain** (the energy guard stopped it, or it gained a tenth of its energy), **tunnelled** (through \
+         a wall), **rocks** (a body at rest that moves). In the charts a cross on a curve's row at the top \
+         marks each breakdown, labelled by its first letter."
+    )
+    .unwrap();
+    if quick {
+        writeln!(
+            md,
+            "\nThe quick form: 5 steps, fewer bounces, shorter rests, no hopper."
+        )
+        .unwrap();
+    }
+    let marks = [
+        (0.2, "load check"),
+        (2.0 / std::f64::consts::PI, "w0 dt = 2"),
+    ];
+    for (k, (q, slug, y_desc, what)) in QUESTIONS.iter().enumerate() {
+        let these: Vec<&Row> = rows.iter().filter(|r| r.question == *q).collect();
+        if these.is_empty() {
+            continue;
+        }
+        writeln!(md, "\n## {}{}\n\n{what}\n", q[..1].to_uppercase(), &q[1..]).unwrap();
+        let mut curves: Vec<(String, Vec<&Row>)> = Vec::new();
+        for r in &these {
+            let label = curve_label(r.body, r.method);
+            match curves.iter_mut().find(|c| c.0 == label) {
+                Some(c) => c.1.push(r),
+                None => curves.push((label, vec![r])),
+            }
+        }
+        let series: Vec<MapSeries> = curves
+            .iter()
+            .map(|(label, rs)| MapSeries {
+                label: label.clone(),
+                points: rs.iter().map(|r| (r.ratio, r.value)).collect(),
+                breaks: rs
+                    .iter()
+                    .filter(|r| r.outcome != Outcome::Fine)
+                    .map(|r| (r.ratio, r.outcome.label().to_string()))
+                    .collect(),
+            })
+            .collect();
+        let file = format!("stability-{slug}.svg");
+        chart::log_map(&out.join(&file), q, ("dt / t_c", y_desc), &series, &marks)?;
+        writeln!(md, "![{q}]({file})\n").unwrap();
+        if k == 0 {
+            let png = format!("stability-{slug}.png");
+            chart::log_map_png(&out.join(&png), q, ("dt / t_c", y_desc), &series, &marks)?;
+            writeln!(md, "(also as [PNG]({png}))\n").unwrap();
+        }
+        // The table: one row per step, one column per curve.
+        let mut ratios: Vec<f64> = these.iter().map(|r| r.ratio).collect();
+        ratios.sort_by(f64::total_cmp);
+        ratios.dedup();
+        write!(md, "| dt / t_c |").unwrap();
+        for (label, _) in &curves {
+            write!(md, " {label} |").unwrap();
+        }
+        write!(md, "\n|---|").unwrap();
+        for _ in &curves {
+            write!(md, "---|").unwrap();
+        }
+        writeln!(md).unwrap();
+        for x in &ratios {
+            write!(md, "| {x:.4} |").unwrap();
+            for (_, rs) in &curves {
+                match rs.iter().find(|r| r.ratio == *x) {
+                    Some(r) => write!(md, " {} |", cell(r)).unwrap(),
+                    None => write!(md, " |").unwrap(),
+                }
+            }
+            writeln!(md).unwrap();
+        }
+        writeln!(
+            md,
+            "\n| curve | slope between the two finest steps | first breakdown |\n|---|---|---|"
+        )
+        .unwrap();
+        for (label, rs) in &curves {
+            let slope = order(rs).map_or("-".into(), |s| format!("{s:.2}"));
+            writeln!(md, "| {label} | {slope} | {} |", breakdown(rs)).unwrap();
+        }
+        if *q == "tunnelling speed" {
+            let vs = tunnel::v_star();
+            writeln!(
+                md,
+                "\nv* = {vs:.1} m/s. At the finest steps the lowest passing speed is v* itself: the \
+                 criterion is the contact's depth (v > v*, whatever dt), not the step. In step units \
+                 v* dt / R = (v* / (w0 R)) w0 dt, far below 1 for any step a user may run; the one-step \
+                 jump (v dt > R plus the gap left before the step) only wins where it is lower than v* dt / R, \
+                 beyond the load check. With the default overlap guard a run stops (overlap 10 % of R) \
+                 long before a sphere reaches the plane."
+            )
+            .unwrap();
+            write!(
+                md,
+                "\n| curve | dt / t_c | v_crit dt / R |\n|---|---|---|\n"
+            )
+            .unwrap();
+            for (label, rs) in &curves {
+                for r in rs {
+                    let (m, rad) = super::scenes::Body::Sphere.mass_and_half_width();
+                    let tc = dem_core::verify::Impact::new(super::scenes::K, m, 0.5).contact_time();
+                    let x = r.value * vs * r.ratio * tc / rad;
+                    writeln!(md, "| {label} | {:.4} | {} |", r.ratio, value(x)).unwrap();
+                }
+            }
+        }
+    }
+    // The hopper, against the finest step of each method.
+    let flows: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.question == "hopper flow rate")
+        .collect();
+    if !flows.is_empty() {
+        writeln!(
+            md,
+            "\n## Hopper flow rate\n\ndata/scenes/hopper-60-spheres.ron reduced to 300 spheres (gate at \
+             0.35 s, 0.6 s of discharge): the rate between 20 % and 80 % of the fill discharged, over the \
+             finest step's rate of the same method (dt / t_c = {}); t_c the bead pair's 84 us, the lab \
+             step 1e-5 s is 0.12 of it. One packing: the spread of packings (several per cent, REPORT.md) \
+             is not removed.\n",
+            hopper::RATIOS[0]
+        )
+        .unwrap();
+        write!(md, "| method |").unwrap();
+        for r in hopper::RATIOS {
+            write!(md, " {r} |").unwrap();
+        }
+        write!(md, "\n|---|").unwrap();
+        for _ in hopper::RATIOS {
+            write!(md, "---|").unwrap();
+        }
+        writeln!(md).unwrap();
+        for m in Method::ALL {
+            let rs: Vec<&&Row> = flows.iter().filter(|r| r.method == m).collect();
+            let finest = rs
+                .iter()
+                .find(|r| r.ratio == hopper::RATIOS[0])
+                .map(|r| r.value);
+            write!(md, "| {} |", m.label()).unwrap();
+            for x in hopper::RATIOS {
+                match (rs.iter().find(|r| r.ratio == x), finest) {
+                    (Some(r), Some(f)) if r.outcome == Outcome::Fine => {
+                        write!(md, " {:.3} ({:.3} kg/s) |", r.value / f, r.value).unwrap()
+                    }
+                    (Some(r), _) => write!(md, " {} |", cell(r)).unwrap(),
+                    _ => write!(md, " |").unwrap(),
+                }
+            }
+            writeln!(md).unwrap();
+        }
+    }
+    writeln!(
+        md,
+        "\n## Degenerate polyhedron contacts\n\nTwo dodecahedra overlapping by 1e-3 of the circumradius \
+         in a degenerate pose, one turned through it (0 degrees) in equal steps; the separating-axis rule \
+         (dem-core physics/polyhedron_contact). The force is K_n times the overlap along the normal, so a \
+         finite, smooth overlap and a steady normal along the line of centres mean a finite, continuous, \
+         normal-directed force. 'Largest step' against 'median step' (both over the set overlap): a jump \
+         shows as a largest step far above the median.\n\n\
+         | pose | sweep | poses without a finite contact | overlap at 0 / set | largest step | median step | normal off the centre line (deg) | largest normal turn between poses (deg) |\n\
+         |---|---|---|---|---|---|---|---|"
+    )
+    .unwrap();
+    for c in contacts {
+        writeln!(
+            md,
+            "| {} | +-{} deg, {} poses | {} | {:.3} | {:.2e} | {:.2e} | {:.2} | {:.2} |",
+            c.name,
+            c.sweep_deg,
+            c.samples,
+            c.missing,
+            c.overlap_at_zero,
+            c.largest_step,
+            c.median_step,
+            c.normal_off_deg,
+            c.normal_jump_deg
+        )
+        .unwrap();
+    }
+    std::fs::write(out.join("STABILITY.md"), md).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("stability.csv"), csv(rows)).map_err(|e| e.to_string())
+}
+
+/// Every row, for scripts and the quick form's test: question, shape,
+/// integrator, precision, dt / t_c, figure, breakdown.
+fn csv(rows: &[Row]) -> String {
+    let mut s = String::from("question,shape,integrator,precision,ratio,value,breakdown\n");
+    for r in rows {
+        writeln!(
+            s,
+            "{},{},{:?},{},{},{},{}",
+            r.question,
+            r.body.label(),
+            r.method.integrator,
+            if r.method.f32 { "f32" } else { "f64" },
+            r.ratio,
+            r.value,
+            r.outcome.label()
+        )
+        .unwrap();
+    }
+    s
+}

@@ -1,0 +1,116 @@
+//! `dem-validate stability --quick`: the map must find what the theory
+//! predicts (docs/PHYSICS.md, "Integrators"; the reasons in each assertion).
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::process::Command;
+
+/// (question, shape, integrator, precision, ratio) -> (value, breakdown).
+type Map = HashMap<(String, String, String, String, String), (f64, String)>;
+
+fn run_quick() -> Map {
+    let out = std::env::temp_dir().join(format!("dem-stability-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let status = Command::new(env!("CARGO_BIN_EXE_dem-validate"))
+        .current_dir(&root)
+        .args(["stability", "--quick", "--jobs", "2", "--out"])
+        .arg(&out)
+        .output()
+        .expect("dem-validate runs");
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let md = std::fs::read_to_string(out.join("STABILITY.md")).unwrap();
+    for part in [
+        "## Elastic bounce energy",
+        "## Degenerate polyhedron contacts",
+        "stability-bounce.png",
+    ] {
+        assert!(md.contains(part), "STABILITY.md lacks {part:?}");
+    }
+    assert!(out.join("stability-bounce.png").exists());
+    let csv = std::fs::read_to_string(out.join("stability.csv")).unwrap();
+    let _ = std::fs::remove_dir_all(&out);
+    csv.lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                (
+                    f[0].into(),
+                    f[1].into(),
+                    f[2].into(),
+                    f[3].into(),
+                    f[4].into(),
+                ),
+                (f[5].parse().unwrap_or(f64::NAN), f[6].into()),
+            )
+        })
+        .collect()
+}
+
+fn get<'a>(
+    m: &'a Map,
+    q: &str,
+    shape: &str,
+    int: &str,
+    prec: &str,
+    ratio: &str,
+) -> &'a (f64, String) {
+    m.get(&(
+        q.into(),
+        shape.into(),
+        int.into(),
+        prec.into(),
+        ratio.into(),
+    ))
+    .unwrap_or_else(|| panic!("no row {q} {shape} {int} {prec} {ratio}"))
+}
+
+const SCHEMES: [&str; 2] = ["VelocityVerlet", "SymplecticEuler"];
+
+#[test]
+fn the_quick_stability_map_finds_what_the_theory_predicts() {
+    let m = run_quick();
+    for int in SCHEMES {
+        for prec in ["f64", "f32"] {
+            for shape in ["sphere", "dodecahedron"] {
+                // Elastic bounce, w0 dt = 0.03: bounded, the kink's (w0 dt)^2 ~ 1e-3
+                // (and f32 rounding of the same order); no breakdown.
+                let (v, b) = get(&m, "elastic bounce energy", shape, int, prec, "0.01");
+                assert!(b.is_empty() && *v < 1e-2, "{int} {prec} {shape}: {v} {b}");
+                // dt / t_c = 0.8: w0 dt = 2.5, beyond the leapfrog's limit of 2: the
+                // contact oscillation grows and the run gains energy or blows up.
+                let (_, b) = get(&m, "elastic bounce energy", shape, int, prec, "0.8");
+                assert!(
+                    b == "energy gain" || b == "blow-up",
+                    "{int} {prec} {shape} at 0.8: {b:?}"
+                );
+            }
+        }
+        // The restitution error is first order (the dashpot's half-step lag): the
+        // slope of log error between dt / t_c = 0.01 and 0.04 is 1 (0.8 .. 1.3:
+        // the end-of-contact phase perturbs single ratios).
+        let (fine, _) = get(&m, "restitution", "sphere", int, "f64", "0.01");
+        let (coarse, _) = get(&m, "restitution", "sphere", int, "f64", "0.04");
+        let slope = (coarse / fine).ln() / 4f64.ln();
+        assert!((0.8..1.3).contains(&slope), "{int}: slope {slope}");
+        // Tunnelling: at small steps a sphere passes the thin wall exactly when the
+        // contact cannot stop it (v* to the bisection's 0.2 %, the step's few-%
+        // error of the peak overlap); at dt / t_c = 0.8 one step carries it past
+        // (v dt > R / (1 - 0.1) at the worst phase: v / v* ~ 0.32).
+        let (v, _) = get(&m, "tunnelling speed", "sphere", int, "f64", "0.01");
+        assert!((0.97..1.03).contains(v), "{int}: {v}");
+        let (v, b) = get(&m, "tunnelling speed", "sphere", int, "f64", "0.8");
+        assert!(b == "tunnelled" && *v < 0.5, "{int} at 0.8: {v} {b}");
+    }
+    // The same leapfrog: a binary impact rebounds alike under both schemes.
+    for ratio in ["0.01", "0.04", "0.16"] {
+        let (a, _) = get(&m, "restitution", "sphere", SCHEMES[0], "f64", ratio);
+        let (b, _) = get(&m, "restitution", "sphere", SCHEMES[1], "f64", ratio);
+        assert!((a - b).abs() < 1e-9, "{ratio}: {a} vs {b}");
+    }
+}
