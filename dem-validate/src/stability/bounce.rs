@@ -48,6 +48,7 @@ fn energy(body: Body, method: Method, ratio: f64, bounces: usize) -> Row {
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let run = || -> Result<(f64, f64), RunError> {
         let model = scenes::model_at(&s, dt, tc, method.integrator).map_err(|e| RunError {

@@ -32,6 +32,7 @@ fn flow_rate(method: Method, ratio: f64) -> Row {
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let run = || -> Result<f64, Outcome> {
         let mut scene: Scene = Scene::from_ron(text, "hopper-60-spheres.ron")

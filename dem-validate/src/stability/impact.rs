@@ -52,6 +52,7 @@ fn restitution(body: Body, method: Method, ratio: f64) -> Row {
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let run = || -> Result<f64, Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator)
@@ -106,6 +107,7 @@ fn peak_overlap(body: Body, method: Method, ratio: f64) -> Row {
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let run = || -> Result<f64, Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator)

@@ -119,6 +119,8 @@ pub struct Row {
     /// The question's figure (an error, a speed, a ratio); NaN where the run stopped.
     pub value: f64,
     pub outcome: Outcome,
+    /// What else the table shows (the rest state's creep and turn).
+    pub note: String,
 }
 
 /// The step ratios dt / t_c of the full map: log-spaced 0.005 .. 1.5.

@@ -14,7 +14,7 @@ const QUESTIONS: [(&str, &str, &str, &str); 5] = [
         "elastic bounce energy",
         "bounce",
         "largest |E - E0| / E0 in flight",
-        "An elastic (e = 1) body dropped 0.1 mm onto a floor, face down; the largest relative error of the mechanical energy in flight over the bounces (30; quick: 5). t_c = pi / w0 on the floor. Theory: both schemes are the same leapfrog, stable for w0 dt < 2, i.e. dt / t_c < 2 / pi = 0.64; below it the error is bounded (Verlet's O((w0 dt)^2) at the bounce's kink; symplectic Euler adds O(dt) because its reported velocity is half a step late: v g dt / 2).",
+        "An elastic (e = 1) body dropped 0.1 mm onto a floor, face down; the largest relative error of the mechanical energy in flight over the bounces (30; quick: 5). t_c = pi / w0 on the floor. Theory: both schemes are the same leapfrog, stable for w0 dt < 2, i.e. dt / t_c < 2 / pi = 0.64. The contact's kink (the force switches on within a step) costs an energy error of order (w0 dt)^2 per bounce whose size and sign depend on the phase of the step at touch: irregular in dt (the slopes below are not orders), and adding up over the bounces like a random walk rather than staying bounded. 'energy gain' marks a rise above 10 % of the drop's energy. Symplectic Euler's reported energy adds O(dt): its velocity is half a step late (v g dt / 2).",
     ),
     (
         "restitution",
@@ -32,7 +32,7 @@ const QUESTIONS: [(&str, &str, &str, &str); 5] = [
         "rest on a plane",
         "rest",
         "residual speed sqrt(2 KE / m) (m/s)",
-        "A body placed face down on a plane, e = 0.4, mu = 0.35, g = 9.81: settled for 0.3 s (quick 0.1 s), then watched for 0.2 s (quick 0.05 s). 'rocks': it moved more than 1 um or turned more than 1e-4 rad while watched.",
+        "A body placed face down on a plane, e = 0.4, mu = 0.35, g = 9.81: settled for 0.3 s (quick 0.1 s), then watched for 0.2 s (quick 0.05 s). 'rocks': it moved more than 1 um or turned more than 1e-4 rad while watched (in brackets: how far it moved and turned).",
     ),
     (
         "tunnelling speed",
@@ -51,10 +51,15 @@ fn value(v: f64) -> String {
 }
 
 fn cell(r: &Row) -> String {
+    let v = if r.note.is_empty() {
+        value(r.value)
+    } else {
+        format!("{} ({})", value(r.value), r.note)
+    };
     match &r.outcome {
-        Outcome::Fine => value(r.value),
-        Outcome::BlowUp(why) => format!("{} **blow-up** ({why})", value(r.value)),
-        o => format!("{} **{}**", value(r.value), o.label()),
+        Outcome::Fine => v,
+        Outcome::BlowUp(why) => format!("{v} **blow-up** ({why})"),
+        o => format!("{v} **{}**", o.label()),
     }
 }
 
@@ -126,6 +131,7 @@ pub fn write(
         )
         .unwrap();
     }
+    summary(&mut md, rows);
     let marks = [
         (0.2, "load check"),
         (2.0 / std::f64::consts::PI, "w0 dt = 2"),
@@ -162,7 +168,11 @@ pub fn write(
         if k == 0 {
             let png = format!("stability-{slug}.png");
             chart::log_map_png(&out.join(&png), q, ("dt / t_c", y_desc), &series, &marks)?;
-            writeln!(md, "(also as [PNG]({png}))\n").unwrap();
+            writeln!(
+                md,
+                "(also as [PNG]({png}), without words: plotters has no font for bitmaps here)\n"
+            )
+            .unwrap();
         }
         // The table: one row per step, one column per curve.
         let mut ratios: Vec<f64> = these.iter().map(|r| r.ratio).collect();
@@ -204,8 +214,9 @@ pub fn write(
                  criterion is the contact's depth (v > v*, whatever dt), not the step. In step units \
                  v* dt / R = (v* / (w0 R)) w0 dt, far below 1 for any step a user may run; the one-step \
                  jump (v dt > R plus the gap left before the step) only wins where it is lower than v* dt / R, \
-                 beyond the load check. With the default overlap guard a run stops (overlap 10 % of R) \
-                 long before a sphere reaches the plane."
+                 beyond the load check. Not measured here (the guard was lifted): a sphere that \
+                 reaches the plane within its contact passes overlaps of 10 % of R on the way, where the \
+                 default overlap guard stops a run, so only the one-step jump can tunnel unnoticed."
             )
             .unwrap();
             write!(
@@ -297,6 +308,31 @@ pub fn write(
     }
     std::fs::write(out.join("STABILITY.md"), md).map_err(|e| e.to_string())?;
     std::fs::write(out.join("stability.csv"), csv(rows)).map_err(|e| e.to_string())
+}
+
+/// Per question, the smallest dt / t_c at which any curve broke down, and how.
+fn summary(md: &mut String, rows: &[Row]) {
+    writeln!(
+        md,
+        "\n## Summary\n\n| question | first breakdown of any curve | curves broken there |\n|---|---|---|"
+    )
+    .unwrap();
+    for (q, ..) in QUESTIONS {
+        let broken: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.question == q && r.outcome != Outcome::Fine)
+            .collect();
+        let Some(first) = broken.iter().map(|r| r.ratio).min_by(f64::total_cmp) else {
+            writeln!(md, "| {q} | none | |").unwrap();
+            continue;
+        };
+        let there: Vec<String> = broken
+            .iter()
+            .filter(|r| r.ratio == first)
+            .map(|r| format!("{} ({})", curve_label(r.body, r.method), r.outcome.label()))
+            .collect();
+        writeln!(md, "| {q} | {first:.4} | {} |", there.join("; ")).unwrap();
+    }
 }
 
 /// Every row, for scripts and the quick form's test: question, shape,

@@ -51,6 +51,7 @@ fn rest(body: Body, method: Method, ratio: f64, settle: f64, watch: f64) -> Row 
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let run = || -> Result<(f64, f64, f64), Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator).map_err(Outcome::BlowUp)?;
@@ -69,6 +70,7 @@ fn rest(body: Body, method: Method, ratio: f64, settle: f64, watch: f64) -> Row 
     match run() {
         Ok((speed, moved, turned)) if speed.is_finite() => {
             row.value = speed;
+            row.note = format!("{:.1e} m, {turned:.1e} rad", moved);
             if moved > 1e-6 || turned > 1e-4 {
                 row.outcome = Outcome::Rocking;
             }

@@ -96,6 +96,7 @@ fn critical_speed(method: Method, ratio: f64) -> Row {
         ratio,
         value: f64::NAN,
         outcome: Outcome::Fine,
+        note: String::new(),
     };
     let mut worst = f64::INFINITY;
     for phase in [0.1, 0.5, 0.9] {
