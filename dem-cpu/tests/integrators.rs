@@ -148,3 +148,68 @@ fn symplectic_euler_keeps_an_elastic_bounce_bounded_at_first_order() {
     );
     assert!(euler > verlet, "Euler {euler:e}, Verlet {verlet:e}");
 }
+
+/// A 4 x 8 x 12 mm box (anisotropic: the NO_SQUISH path) thrown spinning
+/// onto a floor without gravity, after `steps` steps of `integrator`.
+fn box_on_floor(integrator: Integrator, steps: u64) -> dem_core::State {
+    use dem_core::scene::{ParticleSource, Shape};
+    let (a, b, c) = (0.002, 0.004, 0.006);
+    let corners: Vec<[f64; 3]> = (0..8)
+        .map(|k| {
+            let s = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+            [s(1) * a, s(2) * b, s(4) * c]
+        })
+        .collect();
+    let mut s = Setup::new(1e-6, material(0.5, 0.3));
+    scheme(&mut s, integrator);
+    s.walls.push(floor());
+    s.particles.push(ParticleSource::Particle {
+        shape: Shape::Hull {
+            vertices: corners,
+            convex: true,
+        },
+        material: "bead".into(),
+        position: [0.0, 0.0, 0.0075],
+        velocity: [0.1, 0.0, -0.5],
+        angular_velocity: [3.0, 10.0, -2.0],
+        orientation: [0.9, 0.3, -0.2, 0.25],
+    });
+    let mut b = s.backend();
+    b.step(steps).unwrap();
+    motion(&b)
+}
+
+#[test]
+fn an_anisotropic_body_turns_alike_under_both_schemes() {
+    // No gravity and no contact at the start: both schemes start on the same
+    // leapfrog, and Verlet's two half spin kicks between drifts (the orientation
+    // held) add up to Euler's one whole kick, so the tumbling box lands on its
+    // corner and rebounds along the same path: positions and orientations agree
+    // to rounding (~1e-16 a step over 4000 steps, amplified by the chaotic
+    // corner contact at most a little). Velocities differ mid-contact only.
+    let steps = 4000; // 4 ms: the corner meets the floor after about 1 ms
+    let (v, e) = (
+        box_on_floor(Integrator::VelocityVerlet, steps),
+        box_on_floor(Integrator::SymplecticEuler, steps),
+    );
+    assert!(v.summary.contacts == 0, "the box has left the floor");
+    for k in 0..3 {
+        assert!(
+            (v.positions[0][k] - e.positions[0][k]).abs() < 1e-12,
+            "position {k}: {:e} vs {:e}",
+            v.positions[0][k],
+            e.positions[0][k]
+        );
+        assert!((v.velocities[0][k] - e.velocities[0][k]).abs() < 1e-9);
+        assert!((v.angular_velocities[0][k] - e.angular_velocities[0][k]).abs() < 1e-7);
+    }
+    for k in 0..4 {
+        assert!((v.orientations[0][k] - e.orientations[0][k]).abs() < 1e-12);
+    }
+    // The box did turn and bounce (the test is not of a body at rest).
+    assert!(
+        v.velocities[0][2] > 0.0,
+        "rebounding: vz = {}",
+        v.velocities[0][2]
+    );
+}
