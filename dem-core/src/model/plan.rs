@@ -5,6 +5,7 @@
 
 use super::Model;
 use crate::physics::contact_law::{NormalModel, TangentialModel};
+use crate::physics::integrator::Integrator;
 use crate::physics::shape::ParticleShape;
 use crate::scene::PolyhedronContact;
 use std::fmt;
@@ -93,6 +94,18 @@ pub fn plan(model: &Model) -> Vec<Choice> {
             "no torque".into(),
             "frictionless spheres: no contact can turn a particle",
         )
+    });
+    out.push(match model.integrator {
+        Integrator::VelocityVerlet => choice(
+            "integrator",
+            "velocity Verlet".into(),
+            "the default: positions and velocities at the same instant",
+        ),
+        Integrator::SymplecticEuler => choice(
+            "integrator",
+            "symplectic Euler".into(),
+            "the scene asks for it; velocities half a step behind",
+        ),
     });
     let gates: Vec<String> = model
         .walls
