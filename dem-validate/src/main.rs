@@ -7,6 +7,7 @@ mod bench;
 mod chart;
 mod compare;
 mod discharge;
+mod pareto;
 mod run;
 mod suite;
 
@@ -63,6 +64,11 @@ enum Command {
     /// docs/validation/REPORT.md with its charts. Resumable: finished cases are kept.
     /// Exit code 1 when an asserted check fails.
     Suite(suite::SuiteArgs),
+    /// Speed against accuracy: the same questions (restitution of an impact, a
+    /// hopper's flow rate) at several time steps, precisions, backends, contact
+    /// rules and skins; cost against error with the Pareto front, written as
+    /// docs/validation/PARETO.md with its chart and a table of every point.
+    Pareto(pareto::ParetoArgs),
 }
 
 fn main() -> ExitCode {
@@ -72,6 +78,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::bench(args),
         Command::Compare(args) => compare::compare(args),
         Command::Suite(args) => suite::suite(args),
+        Command::Pareto(args) => pareto::pareto(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

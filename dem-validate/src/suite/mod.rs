@@ -12,7 +12,7 @@ mod cases;
 mod flow_pattern;
 mod hopper;
 mod report;
-mod stats;
+pub mod stats;
 mod verification;
 
 pub use cases::{Case, Finished, Runs};

@@ -1,0 +1,172 @@
+//! The closed-form questions: the restitution of a head-on binary impact and
+//! of a bead on a plane, with the bead of the lab hopper (data/scenes/
+//! hopper-60-spheres.ron: its density, stiffness and e), measured through any
+//! backend with `dem_core::verify::record_head_on`.
+
+use super::plan::{Engine, Question, Setting};
+use super::{set_time_step, stopped};
+use crate::{Failure, Precision};
+use dem_core::physics::contact_law::NormalModel;
+use dem_core::physics::material::{Material, Stiffness};
+use dem_core::scene::{
+    ContactModel, Limits, Output, ParticleSource, PolyhedronContact, Scene, Shape, Wall, WallShape,
+};
+use dem_core::verify::{record_head_on, Impact};
+use dem_core::{Backend, Model};
+use dem_cpu::{CpuBackend, CpuOptions};
+use dem_gpu::device::Gpu;
+use dem_gpu::GpuBackend;
+use std::time::Instant;
+
+const BEAD_FILE: &str = "data/scenes/hopper-60-spheres.ron";
+const BEAD_SCENE: &str = include_str!("../../../data/scenes/hopper-60-spheres.ron");
+/// Approach speed of each body, m/s (a drop of about 1.3 cm).
+const V0: f64 = 0.5;
+/// The stepping is repeated until it has taken this long, so that a cost of a
+/// few microseconds is not a clock's rounding.
+const TIMED_AT_LEAST: f64 = 0.05;
+
+/// The lab hopper's bead and its radius.
+fn bead() -> Result<(Material, f64), Failure> {
+    let scene = Scene::from_ron(BEAD_SCENE, BEAD_FILE)?;
+    let radius = match scene.hopper.as_ref().map(|h| &h.fill.shape) {
+        Some(Shape::Sphere { radius }) => *radius,
+        _ => {
+            return Err(Failure::BadInput(format!(
+                "{BEAD_FILE}: the pareto impacts need a hopper filled with spheres"
+            )))
+        }
+    };
+    let mut m = scene.materials[0].clone();
+    // Head-on impacts have no tangential motion; no rolling either.
+    m.rolling_friction = 0.0;
+    Ok((m, radius))
+}
+
+/// The closed-form restitution of the linear law: the material's e.
+pub fn restitution() -> Result<f64, Failure> {
+    Ok(bead()?.0.restitution)
+}
+
+/// Two beads touching at the origin closing at 2 V0, or one touching a floor
+/// at z = 0 falling at V0; no gravity, so that only the contact acts.
+fn scene(dt: f64, on_wall: bool) -> Result<(Scene, Impact, f64, f64), Failure> {
+    let (material, r) = bead()?;
+    let Stiffness::Normal(k) = material.stiffness else {
+        return Err(Failure::BadInput(format!(
+            "{BEAD_FILE}: the pareto impacts need a `Normal(K_n)` stiffness"
+        )));
+    };
+    let mass = material.density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let bead_at = |p: [f64; 3], v: [f64; 3]| ParticleSource::Particle {
+        shape: Shape::Sphere { radius: r },
+        material: material.name.clone(),
+        position: p,
+        velocity: v,
+        angular_velocity: [0.0; 3],
+        orientation: [1.0, 0.0, 0.0, 0.0],
+    };
+    let (particles, walls, m_eff, approach) = if on_wall {
+        let floor = Wall {
+            name: "floor".into(),
+            shape: WallShape::Plane {
+                point: [0.0; 3],
+                normal: [0.0, 0.0, 1.0],
+            },
+            removed_at: None,
+        };
+        (
+            vec![bead_at([0.0, 0.0, r], [0.0, 0.0, -V0])],
+            vec![floor],
+            mass,
+            V0,
+        )
+    } else {
+        (
+            vec![
+                bead_at([-r, 0.0, 0.0], [V0, 0.0, 0.0]),
+                bead_at([r, 0.0, 0.0], [-V0, 0.0, 0.0]),
+            ],
+            vec![],
+            mass / 2.0,
+            2.0 * V0,
+        )
+    };
+    let closed = Impact::for_law(NormalModel::Linear, k, m_eff, material.restitution);
+    let mut scene = Scene {
+        name: "pareto-impact".into(),
+        description: String::new(),
+        gravity: [0.0; 3],
+        time_step: 0.0,
+        end_time: 1.0,
+        output: Output::default(),
+        materials: vec![material],
+        contact: ContactModel {
+            normal: NormalModel::Linear,
+            tangential: Default::default(),
+            rolling_resistance: false,
+            polyhedra: PolyhedronContact::SeparatingAxis,
+        },
+        particles,
+        walls,
+        sinks: vec![],
+        hopper: None,
+        limits: Limits::default(),
+    };
+    set_time_step(&mut scene, dt);
+    Ok((scene, closed, r, approach))
+}
+
+/// Cost (wall s per simulated s of the impact) and the measured restitution.
+pub fn measure(s: &Setting, gpu: Option<&Gpu>) -> Result<(f64, f64), Failure> {
+    let on_wall = s.question == Question::WallImpact;
+    let (scene, closed, r, approach) = scene(s.dt, on_wall)?;
+    let model = Model::from_scene(&scene, "pareto impact")?;
+    // Twice the contact time: the contact is over by then.
+    let steps = (2.0 * closed.contact_time() / s.dt).ceil() as u64;
+    let options = CpuOptions {
+        threads: 1,
+        skin: s.skin,
+        pairs_once: None,
+    };
+    macro_rules! with_backend {
+        (|$b:ident| $body:expr) => {
+            match s.engine {
+                Engine::Cpu(Precision::F64) => {
+                    let mut $b = CpuBackend::<f64>::new(&model, options.clone())?;
+                    $body
+                }
+                Engine::Cpu(Precision::F32) => {
+                    let mut $b = CpuBackend::<f32>::new(&model, options.clone())?;
+                    $body
+                }
+                Engine::Gpu => {
+                    let gpu = gpu.ok_or_else(|| {
+                        Failure::BadInput("pareto: a GPU point without a GPU".into())
+                    })?;
+                    let mut $b = GpuBackend::new(&model, gpu.clone())?;
+                    $body
+                }
+            }
+        };
+    }
+    // The measurement queries every step; the cost is of the stepping alone,
+    // on fresh backends, repeated until the clock can tell.
+    let e = with_backend!(|b| {
+        record_head_on(&mut b, s.dt, steps, r, on_wall, approach)
+            .map_err(|e| stopped(s, e))?
+            .0
+    });
+    let (mut wall, mut runs) = (0.0, 0u32);
+    while wall < TIMED_AT_LEAST {
+        wall += with_backend!(|b| {
+            let t = Instant::now();
+            b.step(steps).map_err(|e| stopped(s, e))?;
+            // The GPU queues work: a query waits for it.
+            let _ = b.query(dem_core::Fields::NONE);
+            t.elapsed().as_secs_f64()
+        });
+        runs += 1;
+    }
+    Ok((wall / (runs as f64 * steps as f64 * s.dt), e))
+}

@@ -1,0 +1,156 @@
+//! `dem-validate pareto`: the same questions answered at several settings
+//! (time step, f32 or f64, CPU or GPU, the polyhedron contact rule, the
+//! tangential law, the neighbour skin), each point's cost (wall seconds per
+//! simulated second, one thread, points one after another) against its error,
+//! written as docs/validation/PARETO.md with a chart, its PNG and a table.
+//!
+//! `plan.rs` lists the settings, `impacts.rs` and `hopper.rs` measure one
+//! point each, `front.rs` finds the undominated points, `report.rs` writes
+//! the page and `chart.rs` (the tool's) draws it.
+
+mod front;
+mod hopper;
+mod impacts;
+mod plan;
+mod report;
+
+use crate::{Failure, Precision};
+use clap::Args;
+use dem_core::scene::Scene;
+use dem_gpu::device::Gpu;
+use plan::{Engine, Plan, Question, Setting};
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ParetoArgs {
+    /// The reduced form (under a minute of CPU): fewer particles and settings.
+    #[arg(long)]
+    pub quick: bool,
+    /// Where PARETO.md, pareto.svg, pareto.png and pareto.csv go
+    /// [default: docs/validation, or out/pareto-quick with --quick].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Leave out the GPU points even when there is an adapter.
+    #[arg(long)]
+    pub no_gpu: bool,
+}
+
+/// One measured setting.
+#[derive(Clone, Debug)]
+pub struct Point {
+    pub setting: Setting,
+    /// Wall seconds per simulated second.
+    pub cost: f64,
+    /// What was measured: the restitution, or the steady rate in kg/s.
+    pub value: f64,
+    /// Relative to the question's reference (filled in once all are run).
+    pub error: f64,
+    pub on_front: bool,
+}
+
+/// What every question's reference turned out to be.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    pub question: Question,
+    pub value: f64,
+    /// sd / mean of the reference packings (hopper questions): the floor
+    /// below which an error cannot be told from another packing.
+    pub floor: Option<f64>,
+    pub how: String,
+}
+
+/// The one place a scene built or changed here gets its time step, so that
+/// a change of `Scene::time_step`'s type is one line.
+pub fn set_time_step(scene: &mut Scene, dt: f64) {
+    scene.time_step = dt;
+}
+
+pub fn pareto(args: ParetoArgs) -> Result<(), Failure> {
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(if args.quick {
+            "out/pareto-quick"
+        } else {
+            "docs/validation"
+        })
+    });
+    std::fs::create_dir_all(&out).map_err(|e| crate::io_failure(&out, e))?;
+    // A software Vulkan device (Mesa lavapipe) would spread over every core:
+    // one thread, like the CPU points, unless the caller chose otherwise.
+    if std::env::var_os("LP_NUM_THREADS").is_none() {
+        std::env::set_var("LP_NUM_THREADS", "1");
+    }
+    let gpu = if args.no_gpu {
+        Err("left out (--no-gpu)".to_string())
+    } else {
+        Gpu::new().map_err(|e| e.problem.to_string())
+    };
+    let gpu_name = gpu.as_ref().map(|g| g.describe()).map_err(Clone::clone);
+    let plan = Plan::new(args.quick, gpu.is_ok());
+    let started = std::time::Instant::now();
+    let mut points = Vec::new();
+    for (k, s) in plan.settings.iter().enumerate() {
+        eprintln!(
+            "[{}/{}] {}: {}",
+            k + 1,
+            plan.settings.len(),
+            s.question.label(),
+            s.label()
+        );
+        let (cost, value) = match s.question {
+            Question::BinaryImpact | Question::WallImpact => {
+                impacts::measure(s, gpu.as_ref().ok())?
+            }
+            Question::BeadHopper | Question::DodecahedronHopper => {
+                hopper::measure(s, &plan, gpu.as_ref().ok())?
+            }
+        };
+        eprintln!("    cost {cost:.3e} s/s, value {value:.5e}");
+        points.push(Point {
+            setting: s.clone(),
+            cost,
+            value,
+            error: f64::NAN,
+            on_front: false,
+        });
+    }
+    let references = plan::references(&plan, &mut points)?;
+    for q in Question::ALL {
+        let idx: Vec<usize> = (0..points.len())
+            .filter(|&i| points[i].setting.question == q && points[i].setting.plotted())
+            .collect();
+        let pts: Vec<(f64, f64)> = idx
+            .iter()
+            .map(|&i| (points[i].cost, points[i].error))
+            .collect();
+        for (i, f) in idx.iter().zip(front::on_front(&pts)) {
+            points[*i].on_front = f;
+        }
+    }
+    let context = report::Context {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        quick: args.quick,
+        gpu: gpu_name,
+        wall: started.elapsed().as_secs_f64(),
+        plan: &plan,
+    };
+    report::write(&out, &context, &points, &references)?;
+    eprintln!("wrote {}", out.join("PARETO.md").display());
+    Ok(())
+}
+
+/// A scene that stopped: the setting is outside what the numerics take.
+fn stopped(s: &Setting, e: dem_core::RunError) -> Failure {
+    Failure::Stopped(format!(
+        "pareto: {} ({}) stopped: {e}",
+        s.question.label(),
+        s.label()
+    ))
+}
+
+/// The CPU precision of an engine, for opening a backend.
+fn precision(engine: Engine) -> Option<Precision> {
+    match engine {
+        Engine::Cpu(p) => Some(p),
+        Engine::Gpu => None,
+    }
+}
