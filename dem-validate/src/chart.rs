@@ -476,3 +476,51 @@ fn draw_pareto<DB: DrawingBackend>(
     }
     root.present().map_err(err)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decades_span_the_range() {
+        assert_eq!(decades(0.003, 0.5), [1e-3, 1e-2, 1e-1, 1.0]);
+        assert_eq!(decades(10.0, 10.0), [10.0]);
+    }
+
+    #[test]
+    fn the_pareto_svg_names_every_series_and_the_png_is_written() {
+        let mark = |series: &str, cost, error, on_front| ParetoMark {
+            series: series.into(),
+            cost,
+            error,
+            on_front,
+        };
+        let panels = [
+            ParetoPanel {
+                title: "one".into(),
+                marks: vec![mark("a", 1.0, 0.1, true), mark("b", 2.0, 0.2, false)],
+                floor: Some(0.05),
+            },
+            ParetoPanel {
+                title: "two".into(),
+                // An error of 0 and a NaN must not break the log axes.
+                marks: vec![mark("c", 0.5, 0.0, true), mark("a", f64::NAN, 0.1, false)],
+                floor: None,
+            },
+        ];
+        let dir = std::env::temp_dir().join(format!("dem-pareto-chart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (svg, png) = (dir.join("p.svg"), dir.join("p.png"));
+        pareto_svg(&svg, "t", &panels).unwrap();
+        pareto_png(&png, &panels).unwrap();
+        let text = std::fs::read_to_string(&svg).unwrap();
+        for label in ["one", "two", ">a<", ">b<", ">c<", "Pareto front", "packing spread"] {
+            assert!(text.contains(label), "the SVG lacks {label}");
+        }
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+        let colours = pareto_colours(&panels);
+        assert_eq!(colours.len(), 3);
+        assert_ne!(colours[0].1, colours[1].1);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

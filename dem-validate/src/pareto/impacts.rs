@@ -97,7 +97,8 @@ fn scene(dt: f64, on_wall: bool) -> Result<(Scene, Impact, f64, f64), Failure> {
         name: "pareto-impact".into(),
         description: String::new(),
         gravity: [0.0; 3],
-        time_step: 0.0,
+        // Set below through `set_time_step`, whatever the field's type.
+        time_step: Default::default(),
         end_time: 1.0,
         output: Output::default(),
         materials: vec![material],

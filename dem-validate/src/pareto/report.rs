@@ -192,6 +192,16 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
             );
         }
     }
+    if let Some(g) = of(points, b).find(|p| p.setting.engine == Engine::Gpu) {
+        let _ = write!(
+            s,
+            " The GPU backend's rate ({}) is {} from the reference, at {:.3} s per simulated s on {}.",
+            g.setting.label(),
+            pct(g.error),
+            g.cost,
+            ctx.gpu.as_deref().unwrap_or("its adapter")
+        );
+    }
     let d = Question::DodecahedronHopper;
     let d_floor = reference(refs, d).floor.unwrap_or(0.0);
     let find = |v: Variant| of(points, d).find(|p| p.setting.variant == v);
@@ -225,7 +235,7 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
         Some(p) => {
             let _ = write!(
                 s,
-                "**A force on a wall**: the wall impact's restitution (its rebound impulse) is within {} from {} on ({}).",
+                "**A force on a wall**: the cheapest setting that gives the wall impact's restitution (its rebound impulse) within {} is {} ({}).",
                 pct(WALL_TARGET),
                 p.setting.label(),
                 pct(p.error)
@@ -247,6 +257,15 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
             " At the scene's own step the error is {}: a force on a wall, whose peak and impulse come from the same resolved contact, needs the step that brings this error under its tolerance.",
             pct(p.error)
         );
+    }
+    // Does the error fall steadily as the step does? Where a contact ends
+    // within its last step can make a coarser step luckier than a finer one.
+    let mut by_step: Vec<&Point> = of(points, w)
+        .filter(|p| p.setting.engine == Engine::Cpu(crate::Precision::F64))
+        .collect();
+    by_step.sort_by(|a, b| b.setting.dt.total_cmp(&a.setting.dt));
+    if by_step.windows(2).any(|pair| pair[1].error > pair[0].error) {
+        s += " The error does not fall steadily with the step (where the contact ends within its last step matters): choose the step by its measured error, not by extrapolating from a coarser one.";
     }
     let f32_gap = of(points, w)
         .filter(|p| p.setting.engine == Engine::Cpu(crate::Precision::F32))
