@@ -514,8 +514,20 @@ mod tests {
         pareto_svg(&svg, "t", &panels).unwrap();
         pareto_png(&png, &panels).unwrap();
         let text = std::fs::read_to_string(&svg).unwrap();
-        for label in ["one", "two", ">a<", ">b<", ">c<", "Pareto front", "packing spread"] {
-            assert!(text.contains(label), "the SVG lacks {label}");
+        for label in [
+            "one",
+            "two",
+            "a",
+            "b",
+            "c",
+            "Pareto front",
+            "packing spread (sd / mean)",
+        ] {
+            // plotters writes each text on a line of its own.
+            assert!(
+                text.lines().any(|l| l.trim() == label),
+                "the SVG lacks {label}"
+            );
         }
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);
         let colours = pareto_colours(&panels);

@@ -181,7 +181,8 @@ fn the_quick_speed_accuracy_chart_is_consistent() {
     // The skins: the lists hold the same contacts whatever the skin, so only
     // the order of the sums (rounding) differs; the chaotic flow grows that
     // into another realisation of the same flow, which the packing spread
-    // bounds. The reference's spread comes from the PARETO.md line.
+    // bounds; three times it, as a spread from three packings is itself
+    // uncertain by about half. The spread comes from the PARETO.md line.
     let floor = md
         .lines()
         .find(|l| l.starts_with("- **bead hopper flow rate**"))
@@ -203,8 +204,8 @@ fn the_quick_speed_accuracy_chart_is_consistent() {
     for s in &skins {
         let gap = (s.value - base).abs() / base;
         assert!(
-            gap <= 2.0 * floor,
-            "skin {}: rate {} against {base} at skin 0.1 ({gap} > 2 x spread {floor})",
+            gap <= 3.0 * floor,
+            "skin {}: rate {} against {base} at skin 0.1 ({gap} > 3 x spread {floor})",
             s.skin,
             s.value
         );

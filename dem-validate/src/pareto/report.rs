@@ -134,41 +134,60 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
     let floor = reference(refs, b).floor.unwrap_or(0.0);
     let ref_cost = reference_point(points, b).map_or(f64::NAN, |p| p.cost);
     let speedup = |p: &Point| ref_cost / p.cost;
-    match cheapest_within(points, b, RATE_TARGET) {
-        Some(p) => {
-            let _ = write!(
-                s,
-                "**A flow rate to {}**: {} is the cheapest setting within it ({} from the reference, {:.3} s per simulated s, {:.1} times cheaper than the reference setting).",
-                pct(RATE_TARGET),
+    let cheapest = |target: f64| {
+        cheapest_within(points, b, target).map_or("none of the settings".to_string(), |p| {
+            format!(
+                "{} ({} from the reference, {:.3} s per simulated s, {:.1} times cheaper than the reference setting)",
                 p.setting.label(),
                 pct(p.error),
                 p.cost,
                 speedup(p)
-            );
-        }
-        None => {
-            let _ = write!(
-                s,
-                "**A flow rate to {}**: no measured setting came within it.",
-                pct(RATE_TARGET)
-            );
-        }
-    }
+            )
+        })
+    };
     if floor > RATE_TARGET {
+        // Below the spread an error is another packing: a single run cannot
+        // say which setting is within the target.
         let n = (floor / RATE_TARGET).powi(2).ceil();
         let _ = write!(
             s,
-            " But one packing of this reduced hopper scatters by {} (sd / mean of {} packings): below that an error is another packing, not the setting; a rate to {} needs the mean of about {n} packings (or a larger bed), and then the cheapest setting within the spread is the one to run.",
+            "**A flow rate to {}**: one run of this reduced hopper cannot tell it: one packing scatters by {} (sd / mean of {} packings), so a rate to {} is the mean of about {n} packings (the spread falls as one over the root of their number), or one run of a larger bed. Run them with the cheapest setting whose error is within the spread: {}. (The cheapest within {} itself is {}, but below the spread that is luck, not the setting.)",
+            pct(RATE_TARGET),
             pct(floor),
             ctx.plan.packings,
-            pct(RATE_TARGET)
+            pct(RATE_TARGET),
+            cheapest(floor),
+            pct(RATE_TARGET),
+            cheapest(RATE_TARGET)
         );
     } else {
         let _ = write!(
             s,
-            " The packing spread here is {}, below the target, so the figure means what it says.",
+            "**A flow rate to {}**: the cheapest setting within it is {}; the packing spread here is {}, below the target, so the figure means what it says.",
+            pct(RATE_TARGET),
+            cheapest(RATE_TARGET),
             pct(floor)
         );
+    }
+    // The same configuration measured twice (in two series) shows the
+    // machine's timing noise; its rate must repeat to the bit.
+    let plotted: Vec<&Point> = of(points, b).collect();
+    for (i, p) in plotted.iter().enumerate() {
+        if let Some(q) = plotted[i + 1..].iter().find(|q| {
+            let (x, y) = (&p.setting, &q.setting);
+            x.dt == y.dt && x.engine == y.engine && x.skin == y.skin && x.variant == y.variant
+        }) {
+            let _ = write!(
+                s,
+                " The setting {} ran twice (in the series \"{}\" and \"{}\"): its rate {} (the runs are deterministic), its cost differed by {:.0} %, the timing noise of this machine.",
+                p.setting.label(),
+                p.setting.series,
+                q.setting.series,
+                if p.value == q.value { "repeated to the bit" } else { "did NOT repeat" },
+                100.0 * (p.cost - q.cost).abs() / p.cost.min(q.cost)
+            );
+            break;
+        }
     }
     s += "\n\n";
     // A flow pattern: which particles move where; a setting whose rate stays
@@ -227,6 +246,34 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
             verdict(spheres.error),
             exact.cost / spheres.cost,
             pct(d_floor)
+        );
+    }
+    let skins: Vec<&Point> = of(points, b)
+        .filter(|p| p.setting.series == "neighbour skin")
+        .collect();
+    if let (Some(lo), Some(hi)) = (
+        skins.iter().min_by(|x, y| x.value.total_cmp(&y.value)),
+        skins.iter().max_by(|x, y| x.value.total_cmp(&y.value)),
+    ) {
+        let cheap = skins
+            .iter()
+            .min_by(|x, y| x.cost.total_cmp(&y.cost))
+            .expect("skins");
+        let dear = skins
+            .iter()
+            .max_by(|x, y| x.cost.total_cmp(&y.cost))
+            .expect("skins");
+        let _ = write!(
+            s,
+            "\n\n**The neighbour skin** changes which pairs the lists hold beyond contact, not the contacts: its rates spread by {} of the reference ({} to {}), against a packing spread of {}; its cost ran from {:.3} (skin {} d) to {:.3} s per simulated s (skin {} d).",
+            pct((hi.value - lo.value) / reference(refs, b).value),
+            pct(lo.error),
+            pct(hi.error),
+            pct(floor),
+            cheap.cost,
+            cheap.setting.skin,
+            dear.cost,
+            dear.setting.skin
         );
     }
     s += "\n\n";
