@@ -265,10 +265,10 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
             .expect("skins");
         let _ = write!(
             s,
-            "\n\n**The neighbour skin** changes which pairs the lists hold beyond contact, not the contacts: its rates spread by {} of the reference ({} to {}), against a packing spread of {}; its cost ran from {:.3} (skin {} d) to {:.3} s per simulated s (skin {} d).",
+            "\n\n**The neighbour skin** changes which pairs the lists hold beyond contact, not the contacts: its rates ran from {:.4e} to {:.4e} kg/s, a spread of {} of the reference against a packing spread of {}; its cost ran from {:.3} (skin {} d) to {:.3} s per simulated s (skin {} d).",
+            lo.value,
+            hi.value,
             pct((hi.value - lo.value) / reference(refs, b).value),
-            pct(lo.error),
-            pct(hi.error),
             pct(floor),
             cheap.cost,
             cheap.setting.skin,
