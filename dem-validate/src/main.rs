@@ -7,6 +7,7 @@ mod bench;
 mod chart;
 mod compare;
 mod discharge;
+mod pareto;
 mod run;
 mod stability;
 mod suite;
@@ -69,6 +70,11 @@ enum Command {
     /// peak overlap, tunnelling through a thin wall, a small hopper's flow rate,
     /// degenerate polyhedron contacts), written as docs/validation/STABILITY.md.
     Stability(stability::StabilityArgs),
+    /// Speed against accuracy: the same questions (restitution of an impact, a
+    /// hopper's flow rate) at several time steps, precisions, backends, contact
+    /// rules and skins; cost against error with the Pareto front, written as
+    /// docs/validation/PARETO.md with its chart and a table of every point.
+    Pareto(pareto::ParetoArgs),
 }
 
 fn main() -> ExitCode {
@@ -79,6 +85,7 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::compare(args),
         Command::Suite(args) => suite::suite(args),
         Command::Stability(args) => stability::stability(args),
+        Command::Pareto(args) => pareto::pareto(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
