@@ -265,7 +265,7 @@ fn advice(ctx: &Context, points: &[Point], refs: &[Reference]) -> String {
             .expect("skins");
         let _ = write!(
             s,
-            "\n\n**The neighbour skin** changes which pairs the lists hold beyond contact, not the contacts: its rates ran from {:.4e} to {:.4e} kg/s, a spread of {} of the reference against a packing spread of {}; its cost ran from {:.3} (skin {} d) to {:.3} s per simulated s (skin {} d).",
+            "\n\n**The neighbour skin** changes which pairs the lists hold beyond contact, not the contacts; but the grid's cells follow the skin, so each particle walks its list, and sums its contacts, in another order: the forces differ in their last bits, and the flow, chaotic, turns that into another realisation of itself, as another packing would. Its rates ran from {:.4e} to {:.4e} kg/s, a range of {} of the reference (the range of five draws is about 2.3 standard deviations) against a packing spread (sd / mean) of {}; its cost ran from {:.3} (skin {} d) to {:.3} s per simulated s (skin {} d).",
             lo.value,
             hi.value,
             pct((hi.value - lo.value) / reference(refs, b).value),
