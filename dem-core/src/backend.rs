@@ -2,7 +2,7 @@
 //! implements and every tool drives. Query types live here so that backends
 //! depend on dem-core and never on each other.
 
-use crate::error::{RunError, SceneError, StartError};
+use crate::error::{RunError, RunWarning, SceneError, StartError};
 use crate::model::{Model, ParticleInit};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -127,6 +127,11 @@ pub trait Backend {
     /// Seconds spent in each stage of the step so far, for profiling.
     fn stage_times(&self) -> StageTimes {
         StageTimes::default()
+    }
+    /// The guards that tripped in a run told to go on (`limits.on_breach:
+    /// Warn`), each kind once, in the order they first tripped.
+    fn warnings(&self) -> Vec<RunWarning> {
+        Vec::new()
     }
 }
 

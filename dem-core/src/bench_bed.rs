@@ -81,7 +81,7 @@ pub fn bed_of(n: usize, restitution: f64, particles: BedParticles) -> Scene {
         name: format!("bed-{n}"),
         description: String::new(),
         gravity: [0.0, 0.0, -9.81],
-        time_step: DT,
+        time_step: Some(DT),
         end_time: 1.0,
         output: Output::default(),
         materials: vec![material.clone()],

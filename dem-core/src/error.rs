@@ -172,3 +172,124 @@ impl RunError {
         }
     }
 }
+
+/// The run-time guards a scene can turn into warnings (`limits.on_breach: Warn`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum Guard {
+    /// A particle left the domain (`Guards::domain`).
+    LeftDomain,
+    /// A particle moved faster than the scene's energy allows.
+    TooFast,
+}
+
+/// A guard that tripped in a run told to go on: recorded once per kind.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct RunWarning {
+    pub guard: Guard,
+    pub time: f64,
+    pub step: u64,
+    pub problem: String,
+    pub fix: String,
+}
+
+impl RunWarning {
+    /// The warning of a guard's error, when the scene says go on.
+    pub fn of(guard: Guard, e: RunError) -> Self {
+        RunWarning {
+            guard,
+            time: e.time,
+            step: e.step,
+            problem: e.problem,
+            fix: e.fix,
+        }
+    }
+}
+
+impl fmt::Display for RunWarning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "warning at t = {:.6} s (step {}): {} (the run goes on: limits.on_breach is Warn; recorded once)\n  fix: {}",
+            self.time, self.step, self.problem, self.fix
+        )
+    }
+}
+
+/// The guards' messages, worded once for every backend.
+impl RunError {
+    /// Particle `id` at `position` is outside `model`'s domain.
+    pub fn left_domain(
+        model: &crate::model::Model,
+        time: f64,
+        step: u64,
+        id: u32,
+        position: [f64; 3],
+    ) -> Self {
+        let domain = &model.guards.domain;
+        let (axis, high) = domain.crossed(&position).unwrap_or((0, false));
+        let side = &domain.sides[axis][high as usize];
+        let name = ["x", "y", "z"][axis];
+        let sign = if high { "+" } else { "-" };
+        let cause = if side.bounded_by.starts_with("wall") {
+            format!(
+                "it tunnelled through {} (which bounds the domain there) or went past its edge: a step too coarse or a wall too soft lets a fast particle through, a gap lets it out",
+                side.bounded_by
+            )
+        } else {
+            format!("it passed {}", side.bounded_by)
+        };
+        RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {id} left the domain on the {sign}{name} side ({name} {} {:.4} m) at ({:.4}, {:.4}, {:.4}): {cause}",
+                if high { ">" } else { "<" },
+                side.at,
+                position[0],
+                position[1],
+                position[2]
+            ),
+            fix: format!(
+                "lower time_step (now {:e} s) or stiffen the wall; close the gap or put a sink where particles may leave; or set limits.domain to the box they may use",
+                model.time_step
+            ),
+        }
+    }
+
+    /// Particle `id` moves at `speed` (m/s) with mass `mass`, beyond what the
+    /// scene's energy allows.
+    pub fn too_fast(
+        model: &crate::model::Model,
+        time: f64,
+        step: u64,
+        id: u32,
+        speed: f64,
+        mass: f64,
+    ) -> Self {
+        let g = &model.guards;
+        let bound = (2.0 * g.max_kinetic_energy / mass).sqrt();
+        let resolution = match &model.time_step_report {
+            Some(r) => format!(
+                "; the step resolves the contact of {} in {:.1} steps (t_c / {} = {:.2e} s is safe)",
+                r.governing.pair,
+                r.steps_per_contact,
+                crate::model::time_step::CHOSEN_STEPS_PER_CONTACT,
+                r.governing.contact_time / crate::model::time_step::CHOSEN_STEPS_PER_CONTACT
+            ),
+            None => String::new(),
+        };
+        RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {id} moves at {speed:.3e} m/s, beyond {bound:.3e} m/s ({} sqrt(2 E / m) with the scene's energy E = {:.3e} J): the integration is creating energy, the step too coarse or a contact too stiff for it{resolution}",
+                crate::model::guards::SPEED_MARGIN,
+                g.energy
+            ),
+            fix: format!(
+                "lower time_step (now {:e} s), or leave it out to have it chosen; or soften the stiffness",
+                model.time_step
+            ),
+        }
+    }
+}

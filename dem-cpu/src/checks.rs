@@ -1,13 +1,18 @@
 //! Checks stage: runaway numerics stop the run with a message that says what
 //! to change: a non-finite state (caught in the integrate stage), an overlap
 //! beyond the scene's bound (the deepest contact of the force stage), and
-//! mechanical energy above its ceiling (every `ENERGY_CHECK_EVERY` steps).
+//! mechanical energy above its ceiling (every `ENERGY_CHECK_EVERY` steps),
+//! and the guards the second half kick found tripped (a particle outside the
+//! domain, one faster than the scene's energy allows), which stop the run or,
+//! with `limits.on_breach: Warn`, are recorded once per kind.
 
+use crate::integrate::Breaches;
 use crate::particles::Particle;
 use crate::CpuBackend;
 use dem_core::backend::check_energy;
-use dem_core::error::{Partner, RunError};
-use dem_core::real::Real;
+use dem_core::error::{Guard, Partner, RunError, RunWarning};
+use dem_core::real::{vec_to_f64, Real};
+use dem_core::scene::OnBreach;
 
 /// The deepest overlap seen, relative to the smaller radius.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,6 +57,43 @@ impl<R: Real> CpuBackend<R> {
 
     pub(crate) fn non_finite(&self, id: u32) -> RunError {
         RunError::non_finite(self.time(), self.steps, id, self.model.time_step)
+    }
+
+    /// The guards' breaches of this step: an error to stop on, or a warning kept once.
+    pub(crate) fn check_guards(&mut self, b: &Breaches) -> Result<(), RunError> {
+        for (guard, id) in [(Guard::LeftDomain, b.outside), (Guard::TooFast, b.fast)] {
+            if id == u32::MAX {
+                continue;
+            }
+            let p = self
+                .particles
+                .iter()
+                .find(|p| p.id == id)
+                .expect("a particle of this run");
+            let (time, step) = (self.time(), self.steps);
+            let e = match guard {
+                Guard::LeftDomain => {
+                    RunError::left_domain(&self.model, time, step, id, vec_to_f64(&p.pos))
+                }
+                Guard::TooFast => RunError::too_fast(
+                    &self.model,
+                    time,
+                    step,
+                    id,
+                    p.vel.norm().to_f64(),
+                    p.mass.to_f64(),
+                ),
+            };
+            match self.model.guards.on_breach {
+                OnBreach::Stop => return Err(e),
+                OnBreach::Warn => {
+                    if !self.warnings.iter().any(|w| w.guard == guard) {
+                        self.warnings.push(RunWarning::of(guard, e));
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 
     pub(crate) fn check_overlap(&mut self) -> Result<(), RunError> {

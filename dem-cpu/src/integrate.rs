@@ -1,23 +1,73 @@
 //! Integrate stage: velocity-Verlet half kicks and the drift of every
 //! particle, in parallel; spheres and isotropic polyhedra by the sphere rule,
 //! anisotropic bodies by the NO_SQUISH free rotation (dem-core integrator.rs).
-//! Each pass reports the lowest id whose state is no longer finite.
+//! Each pass reports the lowest id whose state is no longer finite; the
+//! second half kick, which runs after the sinks, also reports the lowest id
+//! outside the domain and the lowest id faster than the guards allow
+//! (dem-core model/guards.rs): a compare or two per particle.
 
 use crate::CpuBackend;
 use dem_core::physics::integrator::{drift, free_rotation, half_kick, half_kick_spin};
-use dem_core::real::Real;
+use dem_core::real::{vec_of, Real};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
+/// The lowest ids that tripped each check of a pass (`NONE` if none did).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Breaches {
+    pub non_finite: u32,
+    pub outside: u32,
+    pub fast: u32,
+}
+
+impl Breaches {
+    pub const NONE: Breaches = Breaches {
+        non_finite: u32::MAX,
+        outside: u32::MAX,
+        fast: u32::MAX,
+    };
+
+    fn min(self, o: Breaches) -> Breaches {
+        Breaches {
+            non_finite: self.non_finite.min(o.non_finite),
+            outside: self.outside.min(o.outside),
+            fast: self.fast.min(o.fast),
+        }
+    }
+}
+
+/// The guards' bounds in the backend's real type.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct GuardBounds<R: Real> {
+    pub min: Vector3<R>,
+    pub max: Vector3<R>,
+    /// Twice the largest translational kinetic energy: m v^2 is compared with it.
+    pub two_max_kinetic: R,
+}
+
+impl<R: Real> GuardBounds<R> {
+    pub fn of(model: &dem_core::model::Model) -> Self {
+        let d = &model.guards.domain;
+        GuardBounds {
+            min: vec_of(d.min()),
+            max: vec_of(d.max()),
+            two_max_kinetic: R::of(2.0 * model.guards.max_kinetic_energy),
+        }
+    }
+}
+
 impl<R: Real> CpuBackend<R> {
-    /// Half kicks, and report the first particle whose velocity is no longer finite.
-    pub(crate) fn half_kicks(&mut self) -> Option<u32> {
+    /// Half kicks, and report the first particle whose velocity is no longer
+    /// finite; with `guarded`, the first outside the domain and the first too fast too.
+    pub(crate) fn half_kicks(&mut self, guarded: bool) -> Breaches {
         let half_dt = R::of(0.5 * self.model.time_step);
         let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
+        let bounds = self.guard_bounds;
         self.pool.install(|| {
             self.particles
                 .par_iter_mut()
                 .zip(force.par_iter().zip(torque.par_iter()))
-                .filter_map(|(p, (f, t))| {
+                .map(|(p, (f, t))| {
                     match p.anisotropic(shapes) {
                         None => half_kick(
                             &mut p.vel,
@@ -35,9 +85,22 @@ impl<R: Real> CpuBackend<R> {
                         }
                     }
                     let finite = p.vel.iter().chain(p.omega.iter()).all(|c| c.is_finite());
-                    (!finite).then_some(p.id)
+                    let mut b = Breaches::NONE;
+                    if !finite {
+                        b.non_finite = p.id;
+                    } else if guarded {
+                        let out =
+                            (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
+                        if out {
+                            b.outside = p.id;
+                        }
+                        if p.mass * p.vel.norm_squared() > bounds.two_max_kinetic {
+                            b.fast = p.id;
+                        }
+                    }
+                    b
                 })
-                .min()
+                .reduce(|| Breaches::NONE, Breaches::min)
         })
     }
 

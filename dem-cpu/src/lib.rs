@@ -43,10 +43,11 @@ use dem_core::backend::{
     energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
     ENERGY_CHECK_EVERY,
 };
-use dem_core::error::{MachineError, RunError, SceneError, StartError};
+use dem_core::error::{MachineError, RunError, RunWarning, SceneError, StartError};
 use dem_core::model::Model;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use forces::{Laws, Springs};
+use integrate::GuardBounds;
 use nalgebra::Vector3;
 use neighbours::NeighbourList;
 use pairs_once::PairBuffer;
@@ -106,6 +107,9 @@ pub struct CpuBackend<R: Real = f64> {
     /// Mechanical energy may not rise above this (J); lowered as sinks take energy out.
     energy_ceiling: f64,
     energy_scale: f64,
+    guard_bounds: GuardBounds<R>,
+    /// Guards that tripped in a run told to go on, once per kind.
+    warnings: Vec<RunWarning>,
     times: StageTimes,
 }
 
@@ -211,6 +215,8 @@ impl<R: Real> CpuBackend<R> {
             discharges: Vec::new(),
             energy_ceiling: 0.0,
             energy_scale: 0.0,
+            guard_bounds: GuardBounds::of(model),
+            warnings: Vec::new(),
             times: StageTimes::default(),
         })
     }
@@ -249,6 +255,7 @@ impl<R: Real> CpuBackend<R> {
         self.springs = self.laws.has_springs().then(|| vec![Vec::new(); n]);
         self.steps = steps;
         self.discharges.clear();
+        self.warnings.clear();
         self.times = StageTimes::default();
         self.lists.builds = 0;
         self.rebuild_lists();
@@ -273,7 +280,7 @@ impl<R: Real> CpuBackend<R> {
     fn step_once(&mut self) -> Result<(), RunError> {
         let t0 = Instant::now();
         // The first half kick uses forces already checked finite (the second kick's check).
-        self.half_kicks();
+        self.half_kicks(false);
         let bad = self.drifts();
         self.steps += 1;
         let t1 = Instant::now();
@@ -292,12 +299,13 @@ impl<R: Real> CpuBackend<R> {
         self.compute_forces();
         let t4 = Instant::now();
         self.times.forces += (t4 - t3).as_secs_f64();
-        let bad = self.half_kicks();
+        let breaches = self.half_kicks(true);
         self.times.integrate += t4.elapsed().as_secs_f64();
-        if let Some(id) = bad {
-            return Err(self.non_finite(id));
+        if breaches.non_finite != u32::MAX {
+            return Err(self.non_finite(breaches.non_finite));
         }
         let t5 = Instant::now();
+        self.check_guards(&breaches)?;
         self.check_overlap()?;
         if self.steps.is_multiple_of(ENERGY_CHECK_EVERY) {
             self.check_energy()?;
@@ -387,6 +395,10 @@ impl<R: Real> Backend for CpuBackend<R> {
 
     fn stage_times(&self) -> StageTimes {
         self.times
+    }
+
+    fn warnings(&self) -> Vec<RunWarning> {
+        self.warnings.clone()
     }
 
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {

@@ -71,6 +71,13 @@ struct RunSummary<'a> {
     kinetic_energy_at_gate_j: Option<f64>,
     /// Deepest overlap of the run, as a fraction of the smaller radius.
     peak_overlap: f64,
+    time_step_s: f64,
+    /// Why this step: chosen or given, its steps per contact, the stability limit.
+    time_step_reason: Option<String>,
+    /// What the scene's load found worth a warning (a borderline time step).
+    warnings: &'a [String],
+    /// Guards that tripped in a run told to go on (`limits.on_breach: Warn`), once per kind.
+    run_warnings: Vec<dem_core::error::RunWarning>,
     flow: FlowFigures,
     simulated_time_s: f64,
     steps: u64,
@@ -192,8 +199,15 @@ fn drive(
         backend.describe(),
         out.display()
     );
+    if let Some(r) = &model.time_step_report {
+        eprintln!("{}", r.reason());
+    }
+    for warning in &model.warnings {
+        eprintln!("warning: {warning}");
+    }
 
     let started = Instant::now();
+    let mut warned = 0;
     let mut particle_steps = 0.0;
     let mut ke_at_gate = None;
     let mut status = "finished".to_string();
@@ -269,6 +283,11 @@ fn drive(
         if gate_step == Some(step) {
             ke_at_gate = Some(after.kinetic_energy);
         }
+        let run_warnings = backend.warnings();
+        for w in &run_warnings[warned..] {
+            bar.suspend(|| eprintln!("{w}"));
+        }
+        warned = run_warnings.len();
         if let Err(e) = result {
             status = format!("stopped: {e}");
             record(backend, &mut w, step, true).map_err(write_err)?;
@@ -306,6 +325,10 @@ fn drive(
         gate_open_time_s: model.gate_open_time,
         kinetic_energy_at_gate_j: ke_at_gate,
         peak_overlap: end.peak_overlap,
+        time_step_s: model.time_step,
+        time_step_reason: model.time_step_report.as_ref().map(|r| r.reason()),
+        warnings: &model.warnings,
+        run_warnings: backend.warnings(),
         flow,
         simulated_time_s: end.time,
         steps: end.steps,

@@ -3,8 +3,7 @@
 //! the hopper fill) into particles with their shapes, masses and inertias.
 
 use super::checks::{
-    check_no_overlaps, check_polygon, check_region, check_shape_capacity, check_time_step, finite3,
-    positive,
+    check_no_overlaps, check_polygon, check_region, check_shape_capacity, finite3, positive,
 };
 use super::shapes::ShapeTable;
 use super::{Model, ModelWall, ParticleInit};
@@ -18,11 +17,13 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
 pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
-    positive(
-        "time_step",
-        scene.time_step,
-        "give the time step in s, e.g. 1e-5",
-    )?;
+    if let Some(dt) = scene.time_step {
+        positive(
+            "time_step",
+            dt,
+            "give the time step in s, e.g. 1e-5, or leave it out to have it chosen",
+        )?;
+    }
     positive("end_time", scene.end_time, "give the simulated time in s")?;
     positive(
         "output.interval",
@@ -188,7 +189,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
             ));
         }
     }
-    let sinks = sinks
+    let sinks: Vec<Sink> = sinks
         .into_iter()
         .map(|s| Sink {
             point: s.point,
@@ -228,13 +229,25 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     let shapes = shapes.shapes;
     check_shape_capacity(&shapes, &scene.contact)?;
     check_no_overlaps(&particles, &shapes, &walls)?;
-    check_time_step(scene.time_step, &materials, &particles, &scene.contact)?;
+    let report = super::time_step::choose(scene.time_step, &materials, &particles, &scene.contact)?;
+    let time_step = match (&report, scene.time_step) {
+        (Some(r), _) => r.time_step,
+        (None, Some(dt)) => dt,
+        (None, None) => unreachable!("choose refuses a missing step without particles"),
+    };
+    let warnings = report.iter().filter_map(|r| r.warning()).collect();
+    if let Some(region) = &scene.limits.domain {
+        check_region("limits.domain", region)?;
+    }
+    let guards = super::guards::guards(&scene.limits, &gravity, &walls, &sinks, &particles);
 
     Ok(Model {
         name: scene.name.clone(),
         source: String::new(),
         gravity,
-        time_step: scene.time_step,
+        time_step,
+        time_step_report: report,
+        warnings,
         end_time: scene.end_time,
         output: scene.output.clone(),
         materials,
@@ -244,6 +257,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         walls,
         sinks,
         limits: scene.limits.clone(),
+        guards,
         gate_open_time,
     })
 }

@@ -1,12 +1,11 @@
 //! The checks of a model that no single field shows: numbers that must be
 //! positive, walls that must be planar, particles that must start apart and
-//! inside the walls, shapes that must fit the contact rule's buffers, and a
-//! time step that resolves the shortest contact.
+//! inside the walls, and shapes that must fit the contact rule's buffers
+//! (the time step has its own module, `time_step.rs`).
 
 use super::{ModelWall, ParticleInit};
 use crate::error::SceneError;
 use crate::physics::geometry::{polygon_normal, WallElement};
-use crate::physics::material::{contact_time, MaterialTable, PairStiffness};
 use crate::physics::narrow_phase::{contact, wall_contact};
 use crate::physics::shape::ParticleShape;
 use crate::scene::{ContactModel, PolyhedronContact, Vec3};
@@ -222,69 +221,3 @@ fn start_overlap(p: &ParticleInit, q: &ParticleInit, shapes: &[ParticleShape]) -
 fn wall_overlap(p: &ParticleInit, shape: &ParticleShape, e: &WallElement<f64>) -> f64 {
     wall_contact(shape.solid(), (&p.position, &p.orientation), e).map_or(0.0, |m| m.overlap)
 }
-
-/// The step must resolve the shortest binary contact of the scene.
-pub(super) fn check_time_step(
-    dt: f64,
-    materials: &MaterialTable,
-    particles: &[ParticleInit],
-    _contact: &ContactModel,
-) -> Result<(), SceneError> {
-    let lightest: Vec<Option<f64>> = (0..materials.len())
-        .map(|m| {
-            particles
-                .iter()
-                .filter(|p| p.material == m)
-                .map(|p| p.mass)
-                .reduce(f64::min)
-        })
-        .collect();
-    let mut worst: Option<(f64, String)> = None;
-    let mut consider = |tc: f64, what: String| {
-        if worst.as_ref().is_none_or(|(t, _)| tc < *t) {
-            worst = Some((tc, what));
-        }
-    };
-    for a in 0..materials.len() {
-        let Some(ma) = lightest[a] else { continue };
-        let e = materials.materials[a].restitution;
-        let wall = materials.wall(a);
-        consider(
-            contact_time(wall.normal_stiffness(ma), ma, e),
-            format!("'{}' on a wall", materials.materials[a].name),
-        );
-        for (b, mb) in lightest.iter().enumerate().skip(a) {
-            let Some(mb) = *mb else { continue };
-            let pair = materials.pair(a, b);
-            let m_eff = ma * mb / (ma + mb);
-            let e_pair = 0.5 * (e + materials.materials[b].restitution);
-            let tc = match pair.stiffness {
-                PairStiffness::Fixed(k) => contact_time(k, m_eff, e_pair),
-                PairStiffness::PerEffectiveMass(_) => {
-                    contact_time(pair.normal_stiffness(m_eff), m_eff, e_pair)
-                }
-            };
-            consider(
-                tc,
-                format!(
-                    "'{}' on '{}'",
-                    materials.materials[a].name, materials.materials[b].name
-                ),
-            );
-        }
-    }
-    if let Some((tc, what)) = worst {
-        if dt * MIN_STEPS_PER_CONTACT > tc {
-            return Err(SceneError::new(
-                "time_step",
-                format!("{dt:e} s resolves the contact of {what} (t_c = {tc:.3e} s) in only {:.1} steps", tc / dt),
-                format!("use a time step of at most {:.2e} s (t_c / 10), or soften the stiffness", tc / 10.0),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Fewest time steps per binary contact accepted: below this the explicit
-/// scheme misses the restitution badly (docs/PHYSICS.md, "Time step").
-pub const MIN_STEPS_PER_CONTACT: f64 = 5.0;

@@ -7,9 +7,13 @@
 
 mod build;
 mod checks;
+pub mod guards;
 pub mod shapes;
+pub mod time_step;
 
-pub use checks::{MIN_STEPS_PER_CONTACT, START_OVERLAP_TOLERANCE};
+pub use checks::START_OVERLAP_TOLERANCE;
+pub use guards::Guards;
+pub use time_step::{TimeStepReport, MIN_STEPS_PER_CONTACT};
 
 use crate::error::SceneError;
 use crate::physics::geometry::WallElement;
@@ -51,7 +55,13 @@ pub struct Model {
     /// The file the scene came from (for messages).
     pub source: String,
     pub gravity: Vector3<f64>,
+    /// The step the run takes, s: the scene's, or chosen (`time_step_report`).
     pub time_step: f64,
+    /// What the step rests on; `None` for a scene without particles.
+    pub time_step_report: Option<TimeStepReport>,
+    /// What a user should know before the run (a borderline time step):
+    /// printed at the start and kept in summary.json by `dem-validate run`.
+    pub warnings: Vec<String>,
     pub end_time: f64,
     pub output: Output,
     pub materials: MaterialTable,
@@ -62,6 +72,8 @@ pub struct Model {
     pub walls: Vec<ModelWall>,
     pub sinks: Vec<Sink>,
     pub limits: Limits,
+    /// The run-time guards' bounds (domain, speed), from `limits` and the start.
+    pub guards: Guards,
     /// When the hopper's gate opens, if there is one.
     pub gate_open_time: Option<f64>,
 }
@@ -100,6 +112,8 @@ impl Model {
             source: self.source.clone(),
             gravity: self.gravity,
             time_step: self.time_step,
+            time_step_report: self.time_step_report.clone(),
+            warnings: self.warnings.clone(),
             end_time: self.end_time,
             output: self.output.clone(),
             materials: self.materials.clone(),
@@ -109,6 +123,7 @@ impl Model {
             walls: self.walls.clone(),
             sinks: self.sinks.clone(),
             limits: self.limits.clone(),
+            guards: self.guards.clone(),
             gate_open_time: self.gate_open_time,
         }
     }

@@ -22,8 +22,16 @@ pub struct Scene {
     pub description: String,
     /// m/s^2.
     pub gravity: Vec3,
-    /// s.
-    pub time_step: f64,
+    /// s. Left out, the step is chosen from the shortest contact
+    /// (`model::time_step`, docs/PHYSICS.md "Time step"). Written as a plain
+    /// number (`time_step: 1e-5`), not `Some(1e-5)`.
+    #[serde(
+        default,
+        deserialize_with = "plain_option::deserialize",
+        serialize_with = "plain_option::serialize",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub time_step: Option<f64>,
     /// s.
     pub end_time: f64,
     #[serde(default)]
@@ -55,6 +63,22 @@ impl Scene {
             )
             .in_file(file)
         })
+    }
+}
+
+/// An optional number written plainly (`1e-5`) rather than as RON's `Some(1e-5)`.
+mod plain_option {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+        f64::deserialize(d).map(Some)
+    }
+
+    pub fn serialize<S: Serializer>(v: &Option<f64>, s: S) -> Result<S::Ok, S::Error> {
+        match v {
+            Some(x) => s.serialize_f64(*x),
+            None => s.serialize_none(),
+        }
     }
 }
 
@@ -134,6 +158,23 @@ pub struct Limits {
     /// above its starting value, as a fraction of the energy scale of the scene.
     #[serde(default = "default_energy_growth")]
     pub max_energy_growth: f64,
+    /// The box particles must stay in; `None` takes the walls' finite
+    /// elements, the sinks and the particles at the start, with a margin
+    /// (`model::guards`).
+    #[serde(default)]
+    pub domain: Option<Region>,
+    /// What a particle leaving the domain or moving faster than the scene's
+    /// energy allows does: stop the run, or warn once per kind and go on.
+    #[serde(default)]
+    pub on_breach: OnBreach,
+}
+
+/// What a run-time guard does when it trips (a non-finite value always stops).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub enum OnBreach {
+    #[default]
+    Stop,
+    Warn,
 }
 
 fn default_max_overlap() -> f64 {
@@ -148,6 +189,8 @@ impl Default for Limits {
         Self {
             max_overlap: default_max_overlap(),
             max_energy_growth: default_energy_growth(),
+            domain: None,
+            on_breach: OnBreach::Stop,
         }
     }
 }

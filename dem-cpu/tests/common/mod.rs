@@ -106,7 +106,7 @@ impl Setup {
             name: "test".into(),
             description: String::new(),
             gravity: self.gravity,
-            time_step: self.dt,
+            time_step: Some(self.dt),
             end_time: 1.0,
             output: Output::default(),
             materials: vec![self.material.clone()],

@@ -195,7 +195,7 @@ pub fn flat_box(b: &FlatBox) -> Scene {
         name: b.name.clone(),
         description: b.describe(),
         gravity: [0.0, 0.0, -G],
-        time_step: b.time_step,
+        time_step: Some(b.time_step),
         end_time: round_time(b.settle + b.discharge),
         output: Output {
             interval: 0.01,
@@ -474,7 +474,7 @@ impl Study for Beverloo {
                 out.push(to_case(n, &b, packing));
             }
             let (name, scene, origin) = silo_case(&p, packing)?;
-            let cost = 2000.0 * scene.end_time / scene.time_step;
+            let cost = 2000.0 * scene.end_time / scene.time_step.unwrap_or(1e-5);
             out.push(Case {
                 name,
                 round: packing,

@@ -179,7 +179,8 @@ impl Config {
             // Every case's first packing first; then a costly case's further packings
             // wait for the cheap cases' ones.
             round: 1 + (packing - 1) * self.kind.cost() as u32,
-            cost: n * scene.end_time / scene.time_step * self.kind.cost(),
+            // A step the scene leaves out is chosen near the seed's (only the order of cases rests on it).
+            cost: n * scene.end_time / scene.time_step.unwrap_or(1e-5) * self.kind.cost(),
             scene,
             origin: format!("{file}, {}", changes.join(", ")),
         })
@@ -988,7 +989,7 @@ fn restitution_section(ctx: &Ctx) -> Result<String, Failure> {
                 "| {label} | {} | {} | {e:.4} | {tc:.3e} | {:.1} |",
                 if wall { "on a wall" } else { "binary" },
                 material.restitution,
-                tc / scene.time_step
+                tc / model.time_step
             );
         }
     }
@@ -1002,7 +1003,6 @@ fn impact(
     r: f64,
     wall: bool,
 ) -> Result<(f64, f64), Failure> {
-    let dt = hopper.time_step;
     use dem_core::scene::{ParticleSource, Shape, Wall, WallShape};
     use dem_core::{Backend, Fields};
     let v0 = 0.5;
@@ -1019,7 +1019,7 @@ fn impact(
         "(name: \"impact\", gravity: (0.0, 0.0, 0.0), time_step: 1e-5, end_time: 1.0, materials: [])",
         "restitution check",
     )?;
-    scene.time_step = dt;
+    scene.time_step = hopper.time_step;
     scene.materials = vec![material.clone()];
     scene.contact = hopper.contact.clone();
     if wall {
@@ -1036,6 +1036,7 @@ fn impact(
         scene.particles = vec![ball(-r - gap, v0), ball(r + gap, -v0)];
     }
     let model = dem_core::Model::from_scene(&scene, "restitution check")?;
+    let dt = model.time_step;
     let mut b = dem_cpu::CpuBackend::<f64>::new(
         &model,
         dem_cpu::CpuOptions {

@@ -83,7 +83,7 @@ impl Bed {
             name: "verification".into(),
             description: String::new(),
             gravity: self.gravity,
-            time_step: self.dt,
+            time_step: Some(self.dt),
             end_time: 1.0,
             output: Output::default(),
             materials: vec![self.material.clone()],
