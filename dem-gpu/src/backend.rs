@@ -14,8 +14,9 @@ use crate::upload::{self, check_model, Polyhedra, Run};
 use dem_core::backend::{
     restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary, ENERGY_CHECK_EVERY,
 };
-use dem_core::error::{RunError, StartError};
+use dem_core::error::{RunError, RunWarning, StartError};
 use dem_core::model::{Model, ParticleInit};
+use dem_core::scene::OnBreach;
 use std::time::{Duration, Instant};
 
 pub use crate::pipelines::step_source;
@@ -34,6 +35,8 @@ pub struct GpuBackend {
     steps: u64,
     discharges: Vec<Discharge>,
     energy: EnergyBudget,
+    /// Guards that tripped in a run told to go on, once per kind.
+    warnings: Vec<RunWarning>,
     /// Device time per stage, where the device has timestamp queries.
     timer: Option<StageTimer>,
     /// Wall-clock time of the steps' submissions, status read included.
@@ -60,6 +63,7 @@ impl GpuBackend {
             steps: 0,
             discharges: Vec::new(),
             energy: EnergyBudget::default(),
+            warnings: Vec::new(),
             timer,
             device_time: Duration::ZERO,
         };
@@ -118,6 +122,7 @@ impl GpuBackend {
         ));
         self.steps = steps;
         self.discharges.clear();
+        self.warnings.clear();
         self.device_time = Duration::ZERO;
         if let Some(t) = self.timer.as_mut() {
             t.clear();
@@ -210,6 +215,11 @@ impl Backend for GpuBackend {
                     self.steps,
                 ));
             }
+            if self.model.guards.on_breach == OnBreach::Warn && self.warnings.len() < 2 {
+                let new =
+                    readback::new_warnings(&self.gpu, run, &self.model, &status, &self.warnings);
+                self.warnings.extend(new);
+            }
             if check {
                 let sums = readback::sums(&self.gpu, run);
                 self.energy.check(sums, &self.model, self.steps)?;
@@ -244,6 +254,10 @@ impl Backend for GpuBackend {
 
     fn discharges(&self) -> Vec<Discharge> {
         self.discharges.clone()
+    }
+
+    fn warnings(&self) -> Vec<RunWarning> {
+        self.warnings.clone()
     }
 
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {

@@ -33,6 +33,13 @@ pub struct Params {
     /// Cells are counted from here (the middle of the particles at the start).
     pub grid_origin: [f32; 3],
     pub _pad: f32,
+    /// The domain (dem-core `Guards::domain`), open sides at the largest f32.
+    pub domain_min: [f32; 3],
+    /// Twice the largest translational kinetic energy: m v^2 is compared with it.
+    pub two_max_kinetic: f32,
+    pub domain_max: [f32; 3],
+    /// 1: the guards warn (`limits.on_breach: Warn`), 0: they stop the run.
+    pub warn_only: u32,
 }
 
 /// One particle's motion, f32.
@@ -119,6 +126,8 @@ pub const FAILED_NON_FINITE: u32 = 1;
 pub const FAILED_OVERLAP: u32 = 2;
 pub const FAILED_SPRINGS: u32 = 4;
 pub const FAILED_WALL_TOUCHES: u32 = 8;
+pub const FAILED_LEFT_DOMAIN: u32 = 16;
+pub const FAILED_TOO_FAST: u32 = 32;
 
 /// The device's clock, failure flags and discharge counter.
 #[repr(C)]
@@ -134,6 +143,14 @@ pub struct Status {
     pub discharged: u32,
     /// The deepest overlap ratio since the start, as f32 bits.
     pub peak_bits: u32,
+    /// The first step a particle was outside the domain (or [`NONE`]), and
+    /// the lowest id outside at that step.
+    pub domain_step: u32,
+    pub domain_id: u32,
+    /// The same for a particle faster than the guards allow.
+    pub speed_step: u32,
+    pub speed_id: u32,
+    pub _pad: [u32; 4],
 }
 
 /// One particle taken out by a sink.
@@ -162,14 +179,14 @@ mod tests {
 
     #[test]
     fn layouts_match_the_shaders() {
-        assert_eq!(size_of::<Params>(), 80);
+        assert_eq!(size_of::<Params>(), 112);
         assert_eq!(size_of::<Particle>(), 64);
         assert_eq!(size_of::<Info>(), 16);
         assert_eq!(size_of::<Force>(), 48);
         assert_eq!(size_of::<Wall>(), 48);
         assert_eq!(size_of::<Sink>(), 32);
         assert_eq!(size_of::<PairLaw>(), 32);
-        assert_eq!(size_of::<Status>(), 32);
+        assert_eq!(size_of::<Status>(), 64);
         assert_eq!(size_of::<Discharge>(), 16);
         assert_eq!(size_of::<Spring>(), 16);
     }

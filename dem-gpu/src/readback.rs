@@ -5,12 +5,13 @@
 
 use crate::device::Gpu;
 use crate::layout::{
-    Discharge as GpuDischarge, Force, Info, Particle, Status, FAILED_NON_FINITE, FAILED_OVERLAP,
-    FAILED_SPRINGS, FAILED_WALL_TOUCHES, NONE, WALL_KEY,
+    Discharge as GpuDischarge, Force, Info, Particle, Status, FAILED_LEFT_DOMAIN,
+    FAILED_NON_FINITE, FAILED_OVERLAP, FAILED_SPRINGS, FAILED_TOO_FAST, FAILED_WALL_TOUCHES, NONE,
+    WALL_KEY,
 };
 use crate::upload::{element_walls, workgroup_count, Run, SPRING_SLOTS};
 use dem_core::backend::{check_energy, energy_scale, Discharge, Fields, State};
-use dem_core::error::{Partner, RunError};
+use dem_core::error::{Guard, Partner, RunError, RunWarning};
 use dem_core::model::{Model, ParticleInit};
 
 /// The device's status after the last submission (waits for it).
@@ -88,6 +89,12 @@ pub(crate) fn failure(gpu: &Gpu, run: &Run, model: &Model, status: &Status, step
             fix: "use coarser wall meshes (fewer triangles meeting where particles rest), or run this scene on the CPU backend".into(),
         };
     }
+    if status.failed & FAILED_LEFT_DOMAIN != 0 {
+        return guard_error(gpu, run, model, Guard::LeftDomain, status.domain_id, step);
+    }
+    if status.failed & FAILED_TOO_FAST != 0 {
+        return guard_error(gpu, run, model, Guard::TooFast, status.speed_id, step);
+    }
     debug_assert!(status.failed & FAILED_OVERLAP != 0);
     let forces: Vec<Force> = gpu.read(&run.buffers.forces, run.slots as usize);
     let infos: Vec<Info> = gpu.read(&run.buffers.info, run.slots as usize);
@@ -113,6 +120,51 @@ pub(crate) fn failure(gpu: &Gpu, run: &Run, model: &Model, status: &Status, step
         model.limits.max_overlap,
         dt,
     )
+}
+
+/// The error of guard `guard` tripped by particle `id` at step `step`,
+/// worded by dem-core from the particle as the device holds it now.
+fn guard_error(gpu: &Gpu, run: &Run, model: &Model, guard: Guard, id: u32, step: u64) -> RunError {
+    let infos: Vec<Info> = gpu.read(&run.buffers.info, run.slots as usize);
+    let slot = infos
+        .iter()
+        .position(|i| i.id == id)
+        .expect("a particle of this run");
+    let p = gpu.read::<Particle>(&run.buffers.particles, run.slots as usize)[slot];
+    let time = step as f64 * model.time_step;
+    let v = |a: [f32; 4]| [a[0] as f64, a[1] as f64, a[2] as f64];
+    match guard {
+        Guard::LeftDomain => RunError::left_domain(model, time, step, id, v(p.pos_radius)),
+        Guard::TooFast => {
+            let speed = v(p.vel_mass).iter().map(|c| c * c).sum::<f64>().sqrt();
+            RunError::too_fast(model, time, step, id, speed, p.vel_mass[3] as f64)
+        }
+    }
+}
+
+/// The guards that tripped in a run told to go on and are not in `have` yet
+/// (each kind once, at the first step it tripped; the particle as it is at
+/// the end of the batch).
+pub(crate) fn new_warnings(
+    gpu: &Gpu,
+    run: &Run,
+    model: &Model,
+    status: &Status,
+    have: &[RunWarning],
+) -> Vec<RunWarning> {
+    let mut new: Vec<(u32, Guard, u32)> = [
+        (status.domain_step, Guard::LeftDomain, status.domain_id),
+        (status.speed_step, Guard::TooFast, status.speed_id),
+    ]
+    .into_iter()
+    .filter(|&(step, guard, _)| step != NONE && !have.iter().any(|w| w.guard == guard))
+    .collect();
+    new.sort_by_key(|&(step, _, _)| step);
+    new.into_iter()
+        .map(|(step, guard, id)| {
+            RunWarning::of(guard, guard_error(gpu, run, model, guard, id, step as u64))
+        })
+        .collect()
 }
 
 /// The energy check's reference: mechanical energy at the start, what the

@@ -14,6 +14,7 @@ use dem_core::model::{Model, ParticleInit};
 use dem_core::physics::contact_law::TangentialModel;
 use dem_core::physics::geometry::WallElement;
 use dem_core::physics::pair_law::pair_laws as pair_laws_of;
+use dem_core::scene::OnBreach;
 
 /// Tangential springs kept per particle (Cundall-Strack scenes only).
 pub const SPRING_SLOTS: u32 = 16;
@@ -196,6 +197,19 @@ fn params(
         spring_slots: if tangential == 1 { SPRING_SLOTS } else { 0 },
         grid_origin: origin,
         _pad: 0.0,
+        // The guards' bounds (dem-core model/guards.rs); an open side is the largest f32.
+        domain_min: model
+            .guards
+            .domain
+            .min()
+            .map(|x| x.max(-(f32::MAX as f64)) as f32),
+        two_max_kinetic: f32_at_most(2.0 * model.guards.max_kinetic_energy),
+        domain_max: model
+            .guards
+            .domain
+            .max()
+            .map(|x| x.min(f32::MAX as f64) as f32),
+        warn_only: (model.guards.on_breach == OnBreach::Warn) as u32,
     }
 }
 
@@ -243,6 +257,10 @@ pub(crate) fn upload(
         step: steps as u32,
         nan_id: NONE,
         capacity_id: NONE,
+        domain_id: NONE,
+        domain_step: NONE,
+        speed_id: NONE,
+        speed_step: NONE,
         ..Status::default()
     };
     let spring_count = (slots * params.spring_slots).max(1) as usize;

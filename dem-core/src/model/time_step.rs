@@ -16,11 +16,13 @@ use std::f64::consts::PI;
 pub const MIN_STEPS_PER_CONTACT: f64 = 5.0;
 
 /// Below this many steps per contact a run gets a warning: the restitution
-/// error passes about 5 % (0.371 for e = 0.4 at 8.4 steps; docs/PHYSICS.md).
+/// error passes 7 % and depends on the phase at which a contact starts
+/// (0.371 for e = 0.4 at 8.4 steps in the validation report; docs/PHYSICS.md).
 pub const WARN_STEPS_PER_CONTACT: f64 = 10.0;
 
-/// Steps per contact of a chosen step: the restitution error is under 1 %
-/// (docs/PHYSICS.md, "Time step"), at a quarter of the cost of 80.
+/// Steps per contact of a chosen step: the restitution error is about 3 %
+/// (0.67 dt / t_c relative, docs/PHYSICS.md "Time step"), at a quarter of the
+/// cost of the 80 steps that bring it under 1 %.
 pub const CHOSEN_STEPS_PER_CONTACT: f64 = 20.0;
 
 /// A chosen step is also at most this fraction of the stability limit, so
@@ -108,7 +110,7 @@ impl TimeStepReport {
         let g = &self.governing;
         Some(format!(
             "time_step {:e} s resolves the contact of {} (t_c = {:.3e} s) in only {:.1} steps (fewer than {WARN_STEPS_PER_CONTACT}): \
-             the restitution comes out low (0.371 for e = 0.4 at 8.4 steps, the seed paper's own parameters in \
+             the restitution is off by 7 % or more (0.371 for e = 0.4 at 8.4 steps, the seed paper's own parameters in \
              data/scenes/hopper-60-spheres.ron, kept to reproduce the paper); for accuracy use {:.2e} s (t_c / {CHOSEN_STEPS_PER_CONTACT}) or leave time_step out",
             self.time_step,
             g.pair,

@@ -29,6 +29,12 @@ struct Params {
     // counted from it, so that f32 rounding of far coordinates stays small.
     grid_origin: vec3<f32>,
     _pad: f32,
+    // The run-time guards (dem-core model/guards.rs): the domain, open sides
+    // at the largest f32; twice the largest kinetic energy; 1 to warn, not stop.
+    domain_min: vec3<f32>,
+    two_max_kinetic: f32,
+    domain_max: vec3<f32>,
+    warn_only: u32,
 }
 
 struct Particle {
@@ -92,7 +98,8 @@ struct PairLaw {
 struct Status {
     step: atomic<u32>,
     // Bits: 1 a non-finite value, 2 an overlap beyond the limit, 4 spring slots
-    // full, 8 more wall contacts than the gather holds.
+    // full, 8 more wall contacts than the gather holds, 16 a particle outside
+    // the domain, 32 a particle too fast (16 and 32 not set in warn mode).
     failed: atomic<u32>,
     // Set by the clock of the step after a failure: every kernel then does nothing.
     stopped: atomic<u32>,
@@ -103,6 +110,16 @@ struct Status {
     discharged: atomic<u32>,
     // The deepest overlap ratio since the start (f32 bits, as overlap_bits).
     peak_bits: atomic<u32>,
+    // The first step a guard tripped (NONE if never), and the lowest id that
+    // tripped it at that step: the domain, then the speed.
+    domain_step: atomic<u32>,
+    domain_id: atomic<u32>,
+    speed_step: atomic<u32>,
+    speed_id: atomic<u32>,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
 }
 
 struct Discharge {

@@ -4,7 +4,7 @@
 // kernels, on the values they have just made; the energy sums are a kernel of
 // their own, run every ENERGY_CHECK_EVERY steps and by query, and summed on
 // the host (readback.rs). Reads particles, info, forces; writes status
-// (failure bits, nan_id, overlap_bits) and partials (per-workgroup sums).
+// (failure bits, nan_id, overlap_bits, the guards' steps and ids) and partials (per-workgroup sums).
 
 fn finite(v: vec3<f32>) -> bool {
     // On the bits: a shader compiler may assume no NaN and fold comparisons away.
@@ -29,6 +29,32 @@ fn check_overlap(f: Force) {
     if (f.ratio > params.max_overlap) {
         atomicMax(&status.overlap_bits, bitcast<u32>(f.ratio));
         fail(2u);
+    }
+}
+
+// The guards (dem-cpu's half_kicks with `guarded`, check_guards): a particle
+// outside the domain, or with m v^2 beyond twice the largest kinetic energy.
+// Each records the first step it tripped and the lowest id at that step;
+// unless the scene says warn, it also fails the step.
+fn check_guards(id: u32, pos: vec3<f32>, vel: vec3<f32>, mass: f32) {
+    let step = atomicLoad(&status.step);
+    if (any(pos < params.domain_min) || any(pos > params.domain_max)) {
+        let first = atomicMin(&status.domain_step, step);
+        if (first >= step) {
+            atomicMin(&status.domain_id, id);
+            if (params.warn_only == 0u) {
+                fail(16u);
+            }
+        }
+    }
+    if (mass * dot(vel, vel) > params.two_max_kinetic) {
+        let first = atomicMin(&status.speed_step, step);
+        if (first >= step) {
+            atomicMin(&status.speed_id, id);
+            if (params.warn_only == 0u) {
+                fail(32u);
+            }
+        }
     }
 }
 

@@ -53,7 +53,9 @@ fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     }
 }
 
-// Second half kick, then the checks of the step (the CPU's half_kicks and check_overlap).
+// Second half kick, then the checks of the step (the CPU's half_kicks with
+// the guards, check_guards and check_overlap): after the sinks, so that a
+// particle a sink took out never trips the domain.
 @compute @workgroup_size(64)
 fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -68,6 +70,8 @@ fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
     if (!(finite(m.vel) && finite(m.omega))) {
         flag_non_finite(info[i].id);
+    } else {
+        check_guards(info[i].id, p.pos_radius.xyz, m.vel, mass);
     }
     check_overlap(f);
 }
