@@ -415,3 +415,72 @@ fn a_pile_of_dodecahedra_and_spheres_gives_the_cpus_forces() {
     // And the GPU steps it on without failing, its energy bounded.
     g.step(400).unwrap();
 }
+
+/// A frictionless bead thrown at 1 m/s off a floor polygon 0.1 m wide
+/// (dem-cpu/tests/guards.rs): it leaves the domain at x = 0.076 m.
+fn thrown(on_breach: &str) -> String {
+    format!(
+        r#"Scene(name: "thrown", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1,
+        materials: [Material(name: "bead", density: 1600, restitution: 0.4, friction: 0,
+            wall_friction: 0, stiffness: Normal(3.2e5))],
+        particles: [Particle(shape: Sphere(radius: 0.004), material: "bead",
+            position: (0, 0, 0.00401), velocity: (1, 0, 0))],
+        walls: [(name: "floor", shape: Polygon(vertices: [(-0.05, -0.05, 0), (0.05, -0.05, 0),
+            (0.05, 0.05, 0), (-0.05, 0.05, 0)]))],
+        limits: (on_breach: {on_breach}))"#
+    )
+}
+
+#[test]
+fn a_particle_leaving_the_domain_stops_both_backends_at_the_same_step() {
+    let Some((_, mut g, mut c)) = both(&thrown("Stop")) else {
+        return;
+    };
+    let eg = g.step(20_000).unwrap_err();
+    let ec = c.step(20_000).unwrap_err();
+    // Free flight in f32 on both: the same crossing step.
+    assert_eq!(eg.step, ec.step, "{eg} / {ec}");
+    let head = "particle 0 left the domain on the +x side";
+    assert!(
+        eg.problem.starts_with(head) && ec.problem.starts_with(head),
+        "{eg} / {ec}"
+    );
+    assert_eq!(eg.fix, ec.fix);
+}
+
+#[test]
+fn in_warn_mode_both_backends_go_on_with_one_warning() {
+    let Some((_, mut g, mut c)) = both(&thrown("Warn")) else {
+        return;
+    };
+    g.step(20_000).unwrap();
+    c.step(20_000).unwrap();
+    let (wg, wc) = (g.warnings(), c.warnings());
+    assert_eq!(wg.len(), 1, "{wg:?}");
+    assert_eq!(wc.len(), 1, "{wc:?}");
+    assert_eq!((wg[0].guard, wg[0].step), (wc[0].guard, wc[0].step));
+}
+
+#[test]
+fn a_restored_particle_too_fast_trips_the_speed_guard_on_both() {
+    // A bead at rest on a floor polygon: its bound is about 2 m/s
+    // (dem-cpu/tests/guards.rs); a saved state says 10 m/s upwards.
+    let scene = format!(
+        r#"Scene(name: "rest", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, {BEADS}
+        particles: [Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0, 0, 0.004))],
+        walls: [(name: "floor", shape: Polygon(vertices: [(-0.05, -0.05, 0), (0.05, -0.05, 0),
+            (0.05, 0.05, 0), (-0.05, 0.05, 0)]))])"#
+    );
+    let Some((model, mut g, mut c)) = both(&scene) else {
+        return;
+    };
+    let mut saved = c.query(Fields::MOTION);
+    saved.velocities[0] = [0.0, 0.0, 10.0];
+    g.reset(Start::Saved(&model, &saved)).unwrap();
+    c.reset(Start::Saved(&model, &saved)).unwrap();
+    let (eg, ec) = (g.step(5).unwrap_err(), c.step(5).unwrap_err());
+    assert_eq!(eg.step, 1, "{eg}");
+    assert_eq!(ec.step, 1, "{ec}");
+    assert!(eg.problem.starts_with("particle 0 moves at"), "{eg}");
+    assert_eq!(eg.fix, ec.fix);
+}

@@ -349,3 +349,61 @@ fn polyhedra_from_a_shape_file_run_from_the_command_line() {
     let summary = read(&out.join("summary.json"));
     assert!(summary.contains("\"particles_left\": 2"), "{summary}");
 }
+
+#[test]
+fn a_scene_without_a_time_step_runs_with_the_chosen_one_and_says_why() {
+    let text = scene(MATERIAL, &bead_at(0.01), "").replace("time_step: 1e-5,", "");
+    let (o, out) = run_scene("auto-step", &text, &["--until", "0.01", "--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("chosen as t_c / 20") && err.contains("steps per contact of 'bead' on 'bead'"),
+        "{err}"
+    );
+    assert!(!err.contains("warning"), "{err}");
+    let summary = read(&out.join("summary.json"));
+    assert!(
+        summary.contains("\"time_step_reason\": \"time step 4.196e-6 s (chosen"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn a_borderline_step_is_warned_at_the_start_and_kept_in_the_summary() {
+    // The bead of these tests at 1e-5 s: 8.4 steps per contact, the seed's own.
+    let (o, out) = run_scene(
+        "borderline",
+        &scene(MATERIAL, &bead_at(0.01), ""),
+        &["--until", "0.01", "--threads", "1"],
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning: time_step 1e-5 s") && err.contains("8.4 steps"),
+        "{err}"
+    );
+    let summary = read(&out.join("summary.json"));
+    assert!(
+        summary.contains("\"warnings\": [\n    \"time_step 1e-5 s"),
+        "{summary}"
+    );
+}
+
+#[test]
+fn a_guard_in_warn_mode_is_printed_once_and_kept_in_the_summary() {
+    // A bead thrown sideways off a floor polygon, in warn mode: the run goes on.
+    let text = format!(
+        r#"Scene(name: "thrown", gravity: (0.0, 0.0, -9.81), end_time: 0.1,
+    materials: [{MATERIAL}],
+    particles: [Particle(shape: Sphere(radius: 0.004), material: "bead", position: (0.0, 0.0, 0.00401), velocity: (1.0, 0.0, 0.0))],
+    walls: [(name: "floor", shape: Polygon(vertices: [(-0.05, -0.05, 0.0), (0.05, -0.05, 0.0), (0.05, 0.05, 0.0), (-0.05, 0.05, 0.0)]))],
+    limits: (on_breach: Warn))"#
+    );
+    let (o, out) = run_scene("warn-mode", &text, &["--threads", "1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert_eq!(err.matches("left the domain").count(), 1, "{err}");
+    let summary = read(&out.join("summary.json"));
+    assert!(summary.contains("\"guard\": \"LeftDomain\""), "{summary}");
+    assert!(summary.contains("\"status\": \"finished\""), "{summary}");
+}
