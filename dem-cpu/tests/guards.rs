@@ -183,6 +183,31 @@ fn a_particle_thrown_off_the_floor_stops_the_run_naming_it_and_the_wall() {
 }
 
 #[test]
+fn a_domain_given_in_the_scene_replaces_the_box() {
+    let with = |domain: &str| {
+        let text = format!(
+            r#"Scene(name: "given", gravity: (0, 0, 0), time_step: 1e-5, end_time: 1, materials: [{BEAD}],
+            particles: [Particle(shape: Sphere(radius: {R}), material: "bead", position: (0, 0, 0), velocity: (1, 0, 0))],
+            limits: (domain: {domain}))"#
+        );
+        Model::parse(&text, "given")
+    };
+    // No walls: without a domain nothing bounds the bead.
+    let mut b = cpu(&with("None").unwrap());
+    b.step(5000).unwrap();
+    // Given, the box is closed at x = 0.03 m: crossed after 3000 steps of 1 cm/ms.
+    let mut b = cpu(&with("Some(Region(min: (-0.1, -0.1, -0.1), max: (0.03, 0.1, 0.1)))").unwrap());
+    let e = b.step(5000).unwrap_err();
+    assert!(
+        e.problem.contains("on the +x side") && e.problem.contains("limits.domain"),
+        "{e}"
+    );
+    assert!((e.step as i64 - 3000).abs() <= 1, "{e}");
+    let bad = with("Some(Region(min: (0, 0, 0), max: (0.03, -0.1, 0.1)))").unwrap_err();
+    assert_eq!(bad.place, "limits.domain");
+}
+
+#[test]
 fn in_warn_mode_the_run_goes_on_with_one_warning() {
     let model = thrown("Warn");
     let mut b = cpu(&model);

@@ -236,8 +236,14 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         (None, None) => unreachable!("choose refuses a missing step without particles"),
     };
     let warnings = report.iter().filter_map(|r| r.warning()).collect();
-    if let Some(region) = &scene.limits.domain {
-        check_region("limits.domain", region)?;
+    if let Some(r) = &scene.limits.domain {
+        if !finite3(&r.min) || !finite3(&r.max) || (0..3).any(|k| r.max[k] <= r.min[k]) {
+            return Err(SceneError::new(
+                "limits.domain",
+                "min must be below max on every axis",
+                "e.g. domain: Some(Region(min: (-0.1, -0.1, -0.1), max: (0.1, 0.1, 0.3)))",
+            ));
+        }
     }
     let guards = super::guards::guards(&scene.limits, &gravity, &walls, &sinks, &particles);
 
