@@ -67,7 +67,7 @@ impl<R: Real> CpuBackend<R> {
             self.particles
                 .par_iter_mut()
                 .zip(force.par_iter().zip(torque.par_iter()))
-                .map(|(p, (f, t))| {
+                .filter_map(|(p, (f, t))| {
                     match p.anisotropic(shapes) {
                         None => half_kick(
                             &mut p.vel,
@@ -85,20 +85,24 @@ impl<R: Real> CpuBackend<R> {
                         }
                     }
                     let finite = p.vel.iter().chain(p.omega.iter()).all(|c| c.is_finite());
-                    let mut b = Breaches::NONE;
                     if !finite {
-                        b.non_finite = p.id;
-                    } else if guarded {
-                        let out =
-                            (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
-                        if out {
-                            b.outside = p.id;
-                        }
-                        if p.mass * p.vel.norm_squared() > bounds.two_max_kinetic {
-                            b.fast = p.id;
-                        }
+                        return Some(Breaches {
+                            non_finite: p.id,
+                            ..Breaches::NONE
+                        });
                     }
-                    b
+                    if !guarded {
+                        return None;
+                    }
+                    // Nothing is built for a particle that trips nothing: the
+                    // common case costs the compares alone.
+                    let out = (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
+                    let fast = p.mass * p.vel.norm_squared() > bounds.two_max_kinetic;
+                    (out || fast).then(|| Breaches {
+                        non_finite: u32::MAX,
+                        outside: if out { p.id } else { u32::MAX },
+                        fast: if fast { p.id } else { u32::MAX },
+                    })
                 })
                 .reduce(|| Breaches::NONE, Breaches::min)
         })
