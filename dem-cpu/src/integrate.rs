@@ -98,7 +98,7 @@ impl<R: Real> CpuBackend<R> {
                     // common case costs the compares alone.
                     let out = (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
                     let fast = p.mass * p.vel.norm_squared() > bounds.two_max_kinetic;
-                    (out || fast).then(|| Breaches {
+                    (out || fast).then_some(Breaches {
                         non_finite: u32::MAX,
                         outside: if out { p.id } else { u32::MAX },
                         fast: if fast { p.id } else { u32::MAX },
