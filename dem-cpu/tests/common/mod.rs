@@ -108,7 +108,7 @@ impl Setup {
             name: "test".into(),
             description: String::new(),
             gravity: self.gravity,
-            time_step: self.dt,
+            time_step: Some(self.dt),
             end_time: 1.0,
             integrator: self.integrator,
             output: Output::default(),

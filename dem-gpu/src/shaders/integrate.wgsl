@@ -55,7 +55,9 @@ fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
 }
 
 // The kick after the forces (velocity Verlet's second half; symplectic Euler
-// has none), then the checks of the step (the CPU's kicks and check_overlap).
+// has none), then the checks of the step (the CPU's kicks with the guards,
+// check_guards and check_overlap): after the sinks, so that a particle a sink
+// took out never trips the domain.
 @compute @workgroup_size(64)
 fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -66,13 +68,19 @@ fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     let f = forces[i];
     let mass = p.vel_mass.w;
     let after = kick_lengths(params.integrator, params.dt).y;
+    var vel = p.vel_mass.xyz;
+    var finite_state = true;
     if (after > 0.0) {
         let m = kick(p, f, anisotropy(info[i].shape), after);
         particles[i].vel_mass = vec4<f32>(m.vel, mass);
         particles[i].omega_inertia = vec4<f32>(m.omega, p.omega_inertia.w);
-        if (!(finite(m.vel) && finite(m.omega))) {
-            flag_non_finite(info[i].id);
-        }
+        vel = m.vel;
+        finite_state = finite(m.vel) && finite(m.omega);
+    }
+    if (!finite_state) {
+        flag_non_finite(info[i].id);
+    } else {
+        check_guards(info[i].id, p.pos_radius.xyz, vel, mass);
     }
     check_overlap(f);
 }

@@ -62,7 +62,7 @@ pub struct Reference {
 /// The one place a scene built or changed here gets its time step, so that
 /// a change of `Scene::time_step`'s type is one line.
 pub fn set_time_step(scene: &mut Scene, dt: f64) {
-    scene.time_step = dt;
+    scene.time_step = Some(dt);
 }
 
 pub fn pareto(args: ParetoArgs) -> Result<(), Failure> {

@@ -140,7 +140,7 @@ pub fn scene(
         name: "stability".into(),
         description: String::new(),
         gravity,
-        time_step: dt,
+        time_step: Some(dt),
         end_time: 1.0,
         integrator: Integrator::default(),
         output: Output::default(),
@@ -167,7 +167,7 @@ pub fn contact_time(m_eff: f64, e: f64) -> f64 {
 /// checks, which a user cannot do (those rows are outside what a scene may run).
 pub fn model_at(scene: &Scene, dt: f64, tc: f64, integrator: Integrator) -> Result<Model, String> {
     let mut legal = scene.clone();
-    legal.time_step = dt.min(0.1 * tc);
+    legal.time_step = Some(dt.min(0.1 * tc));
     legal.integrator = integrator;
     let mut model = Model::from_scene(&legal, "stability").map_err(|e| e.to_string())?;
     model.time_step = dt;
