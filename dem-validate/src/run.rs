@@ -227,16 +227,16 @@ fn drive(
         out.display()
     );
     if args.print_summary {
-        // The suite's cases keep theirs in summary.json only.
+        // The suite's cases keep these in summary.json only.
         for c in plan {
             eprintln!("  {c}");
         }
-    }
-    if let Some(r) = &model.time_step_report {
-        eprintln!("{}", r.reason());
-    }
-    for warning in &model.warnings {
-        eprintln!("warning: {warning}");
+        if let Some(r) = &model.time_step_report {
+            eprintln!("{}", r.reason());
+        }
+        for warning in &model.warnings {
+            eprintln!("warning: {warning}");
+        }
     }
 
     let started = Instant::now();
