@@ -76,11 +76,11 @@ impl Method {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Outcome {
     Fine,
-    /// A non-finite state, or the overlap guard (the run's `RunError`).
+    /// A non-finite state, the overlap guard or the speed guard (the run's `RunError`).
     BlowUp(String),
     /// The energy guard, or a measured rise of the energy.
     EnergyGain,
-    /// Through a wall.
+    /// Through a wall (measured, or the domain guard: out of the walls' box).
     Tunnelled,
     /// A polyhedron at rest that rocks, creeps or spins up.
     Rocking,
@@ -98,7 +98,12 @@ impl Outcome {
     }
     /// A stopped run, classified by what stopped it.
     pub fn of_error(e: &RunError) -> Outcome {
-        if e.problem.contains("energy") {
+        // The guards' messages (dem-core error.rs) first: theirs mention energy too.
+        if e.problem.contains("left the domain") {
+            Outcome::Tunnelled
+        } else if e.problem.contains(" moves at ") {
+            Outcome::BlowUp("speed guard".into())
+        } else if e.problem.contains("energy") {
             Outcome::EnergyGain
         } else if e.problem.contains("overlap") {
             Outcome::BlowUp("overlap guard".into())

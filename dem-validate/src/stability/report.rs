@@ -118,9 +118,9 @@ pub fn write(
     .unwrap();
     writeln!(
         md,
-        "\nBreakdowns: **blow-up** (a non-finite state or the overlap guard stopped the run), **energy \
-         gain** (the energy guard stopped it, or it gained a tenth of its energy), **tunnelled** (through \
-         a wall), **rocks** (a body at rest that moves). In the charts a cross on a curve's row at the top \
+        "\nBreakdowns: **blow-up** (a non-finite state, the overlap guard or the speed guard stopped the \
+         run), **energy gain** (the energy guard stopped it, or it gained a tenth of its energy), \
+         **tunnelled** (through a wall, measured, or the domain guard stopped it: out of the walls' box), **rocks** (a body at rest that moves). In the charts a cross on a curve's row at the top \
          marks each breakdown, labelled by its first letter."
     )
     .unwrap();

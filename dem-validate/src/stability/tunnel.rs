@@ -8,11 +8,12 @@
 //! carries it from outside the contact to beyond the plane (v dt > R + the
 //! gap left before the step). The figure is the lowest speed that passes,
 //! over v*, found by bisection at three phases of the step (the worst kept),
-//! with the overlap guard lifted; v_crit dt / R is in the table.
+//! with the guards lifted (the overlap limit; the domain and speed guards
+//! only warn); v_crit dt / R is in the table.
 
 use super::scenes::{self, Body};
 use super::{Job, Method, Outcome, Row};
-use dem_core::scene::WallShape;
+use dem_core::scene::{OnBreach, WallShape};
 use dem_core::verify::Impact;
 use dem_core::Fields;
 
@@ -63,7 +64,11 @@ fn passes(method: Method, dt: f64, tc: f64, v: f64, phase: f64) -> Result<bool, 
         )],
         vec![wall],
     );
+    // The guards lifted: the overlap limit, and the domain and speed guards only
+    // warn (a coarse step's contact may fling the sphere faster than the scene
+    // allows; whether it passes the wall is the question).
     s.limits.max_overlap = 1e3;
+    s.limits.on_breach = OnBreach::Warn;
     let model = scenes::model_at(&s, dt, tc, method.integrator)?;
     let mut b = method.open(&model)?;
     // Long enough to rebound or to be a radius beyond the wall.
