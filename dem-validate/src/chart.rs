@@ -570,26 +570,17 @@ fn draw_pareto<DB: DrawingBackend>(
                 .map_err(err)?;
         }
         let grid = RGBColor(220, 220, 220);
-        for x in decades(x0, x1)
+        let verticals = decades(x0, x1)
             .into_iter()
             .filter(|x| (x0..=x1).contains(x))
-        {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(x, y0), (x, y1)],
-                    grid,
-                )))
-                .map_err(err)?;
-        }
-        for y in decades(y0, y1)
+            .map(|x| vec![(x, y0), (x, y1)]);
+        let horizontals = decades(y0, y1)
             .into_iter()
             .filter(|y| (y0..=y1).contains(y))
-        {
+            .map(|y| vec![(x0, y), (x1, y)]);
+        for line in verticals.chain(horizontals) {
             chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(x0, y), (x1, y)],
-                    grid,
-                )))
+                .draw_series(std::iter::once(PathElement::new(line, grid)))
                 .map_err(err)?;
         }
         if let Some(f) = panel.floor.filter(|f| *f > y0) {

@@ -41,15 +41,7 @@ fn energy(body: Body, method: Method, ratio: f64, bounces: usize) -> Row {
         )],
         vec![scenes::floor()],
     );
-    let mut row = Row {
-        question: "elastic bounce energy",
-        body,
-        method,
-        ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    let mut row = Row::new("elastic bounce energy", body, method, ratio);
     let run = || -> Result<(f64, f64), RunError> {
         let model = scenes::model_at(&s, dt, tc, method.integrator).map_err(|e| RunError {
             time: 0.0,

@@ -25,15 +25,12 @@ pub fn jobs() -> Vec<Job> {
 
 fn flow_rate(method: Method, ratio: f64) -> Row {
     let text = include_str!("../../../data/scenes/hopper-60-spheres.ron");
-    let mut row = Row {
-        question: "hopper flow rate",
-        body: super::scenes::Body::Sphere,
+    let mut row = Row::new(
+        "hopper flow rate",
+        super::scenes::Body::Sphere,
         method,
         ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    );
     let run = || -> Result<f64, Outcome> {
         let mut scene: Scene = Scene::from_ron(text, "hopper-60-spheres.ron")
             .map_err(|e| Outcome::BlowUp(e.to_string()))?;

@@ -45,15 +45,7 @@ fn restitution(body: Body, method: Method, ratio: f64) -> Row {
         ],
         vec![],
     );
-    let mut row = Row {
-        question: "restitution",
-        body,
-        method,
-        ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    let mut row = Row::new("restitution", body, method, ratio);
     let run = || -> Result<f64, Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator)
             .map_err(|e| Outcome::BlowUp(e.to_string()))?;
@@ -100,15 +92,7 @@ fn peak_overlap(body: Body, method: Method, ratio: f64) -> Row {
         )],
         vec![scenes::floor()],
     );
-    let mut row = Row {
-        question: "peak overlap",
-        body,
-        method,
-        ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    let mut row = Row::new("peak overlap", body, method, ratio);
     let run = || -> Result<f64, Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator)
             .map_err(|e| Outcome::BlowUp(e.to_string()))?;

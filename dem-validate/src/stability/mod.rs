@@ -128,6 +128,21 @@ pub struct Row {
     pub note: String,
 }
 
+impl Row {
+    /// A point not yet measured: no value, no breakdown.
+    pub fn new(question: &'static str, body: scenes::Body, method: Method, ratio: f64) -> Row {
+        Row {
+            question,
+            body,
+            method,
+            ratio,
+            value: f64::NAN,
+            outcome: Outcome::Fine,
+            note: String::new(),
+        }
+    }
+}
+
 /// The step ratios dt / t_c of the full map: log-spaced 0.005 .. 1.5.
 pub fn ratios(quick: bool) -> Vec<f64> {
     if quick {

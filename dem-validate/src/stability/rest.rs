@@ -44,15 +44,7 @@ fn rest(body: Body, method: Method, ratio: f64, settle: f64, watch: f64) -> Row 
         )],
         vec![scenes::floor()],
     );
-    let mut row = Row {
-        question: "rest on a plane",
-        body,
-        method,
-        ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    let mut row = Row::new("rest on a plane", body, method, ratio);
     let run = || -> Result<(f64, f64, f64), Outcome> {
         let model = scenes::model_at(&s, dt, tc, method.integrator).map_err(Outcome::BlowUp)?;
         let mut b = method.open(&model).map_err(Outcome::BlowUp)?;

@@ -94,15 +94,7 @@ fn critical_speed(method: Method, ratio: f64) -> Row {
     let tc = Impact::new(scenes::K, m, E).contact_time();
     let dt = ratio * tc;
     let vs = v_star();
-    let mut row = Row {
-        question: "tunnelling speed",
-        body: Body::Sphere,
-        method,
-        ratio,
-        value: f64::NAN,
-        outcome: Outcome::Fine,
-        note: String::new(),
-    };
+    let mut row = Row::new("tunnelling speed", Body::Sphere, method, ratio);
     let mut worst = f64::INFINITY;
     for phase in [0.1, 0.5, 0.9] {
         // Bisection in log v between v* / 100 (held) and 4 v* (passes).
