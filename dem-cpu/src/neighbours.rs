@@ -79,18 +79,12 @@ impl<R: Real> NeighbourList<R> {
         }
     }
 
-    /// Whether some particle has moved far enough that a pair now within
-    /// reach may be missing from the list.
-    pub fn stale(&self, particles: &[Particle<R>]) -> bool {
-        if self.anchor.len() != particles.len() {
-            return true;
-        }
+    /// The positions at the last build, and the squared distance from them
+    /// beyond which a pair now within reach may be missing from the list (half
+    /// the skin): the integrate stage's drift checks each particle against it.
+    pub fn anchors(&self) -> (&[Vector3<R>], R) {
         let limit = self.skin * R::of(0.5);
-        let limit2 = limit * limit;
-        particles
-            .par_iter()
-            .zip(self.anchor.par_iter())
-            .any(|(p, a)| (p.pos - a).norm_squared() > limit2)
+        (&self.anchor, limit * limit)
     }
 
     /// Lists for the particles and the walls in place at `time`.
@@ -264,10 +258,19 @@ impl<R: Real> Grid<R> {
 }
 
 impl<R: Real> CpuBackend<R> {
+    /// Re-sorts the particles along space, then builds the lists (and the
+    /// pair-once slots) for the new order.
     pub(crate) fn rebuild_lists(&mut self) {
         let time = self.time();
-        self.pool
-            .install(|| self.lists.rebuild(&self.particles, &self.walls, time));
+        let rmax = self
+            .particles
+            .iter()
+            .fold(R::zero(), |r, p| r.max(p.radius));
+        let cell = R::of(2.0) * rmax + self.lists.skin;
+        self.pool.install(|| {
+            crate::order::sort_by_space(&mut self.particles, self.springs.as_mut(), cell);
+            self.lists.rebuild(&self.particles, &self.walls, time)
+        });
         if let Some(pairs) = &mut self.pairs {
             pairs.rebuild(&self.particles, &self.lists);
         }

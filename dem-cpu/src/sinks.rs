@@ -38,6 +38,9 @@ impl<R: Real> CpuBackend<R> {
             }
             keep.push(!gone);
         }
+        // This step's discharges in id order, whatever order the particles are in.
+        let logged = self.discharges.len() - keep.iter().filter(|k| !**k).count();
+        self.discharges[logged..].sort_unstable_by_key(|d| d.id);
         let mut k = keep.iter();
         self.particles.retain(|_| *k.next().unwrap());
         // Forces are recomputed for the survivors before they are used again.

@@ -5,7 +5,7 @@ use dem_core::physics::contact_law::{NormalModel, TangentialModel};
 use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
     ContactModel, Integrator, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronContact,
-    PolyhedronSize, Scene, Shape, Wall, WallShape,
+    PolyhedronSize, Scene, Shape, Sink, Wall, WallShape,
 };
 use dem_core::{Backend, Fields, Model, State};
 use dem_cpu::{CpuBackend, CpuOptions};
@@ -85,6 +85,7 @@ pub struct Setup {
     pub rolling: bool,
     pub polyhedra: PolyhedronContact,
     pub integrator: Integrator,
+    pub sinks: Vec<Sink>,
 }
 
 impl Setup {
@@ -100,6 +101,7 @@ impl Setup {
             rolling: false,
             polyhedra: PolyhedronContact::SeparatingAxis,
             integrator: Integrator::VelocityVerlet,
+            sinks: vec![],
         }
     }
 
@@ -121,7 +123,7 @@ impl Setup {
             },
             particles: self.particles.clone(),
             walls: self.walls.clone(),
-            sinks: vec![],
+            sinks: self.sinks.clone(),
             hopper: None,
             limits: Limits::default(),
             end_when_still: None,
