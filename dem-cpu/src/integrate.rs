@@ -1,11 +1,13 @@
-//! Integrate stage: the kicks and the drift of every particle, in parallel
-//! (velocity Verlet: a half kick before the drift and one after the forces;
-//! symplectic Euler: a whole kick before the drift); spheres and isotropic polyhedra by the sphere rule,
-//! anisotropic bodies by the NO_SQUISH free rotation (dem-core integrator.rs).
-//! Each pass reports the lowest id whose state is no longer finite; the
-//! second half kick, which runs after the sinks, also reports the lowest id
-//! outside the domain and the lowest id faster than the guards allow
-//! (dem-core model/guards.rs): a compare or two per particle.
+//! Integrate stage: two passes over the particles per step (velocity
+//! Verlet: a half kick and the drift, then a half kick after the forces;
+//! symplectic Euler: a whole kick and the drift, then only the checks).
+//! Spheres and isotropic polyhedra turn by the sphere rule, anisotropic
+//! bodies by the NO_SQUISH free rotation (dem-core integrator.rs). The first
+//! pass also tells whether the neighbour lists are stale; each pass reports
+//! the lowest id whose state is no longer finite, and the last one, which
+//! runs after the sinks, the lowest id outside the domain and the lowest id
+//! faster than the guards allow (dem-core model/guards.rs): a compare or two
+//! per particle.
 
 use crate::CpuBackend;
 use dem_core::physics::integrator::{drift, free_rotation, half_kick, half_kick_spin};
@@ -58,10 +60,10 @@ impl<R: Real> GuardBounds<R> {
 }
 
 impl<R: Real> CpuBackend<R> {
-    /// Kicks over `fraction` of the step (none at 0: only the checks), and
-    /// report the first particle whose velocity is no longer finite; with
-    /// `guarded`, the first outside the domain and the first too fast too.
-    pub(crate) fn kicks(&mut self, fraction: f64, guarded: bool) -> Breaches {
+    /// The last pass of a step: the kick over `fraction` of the step (none at
+    /// 0: only the checks), reporting the first particle whose velocity is no
+    /// longer finite, the first outside the domain and the first too fast.
+    pub(crate) fn kick(&mut self, fraction: f64) -> Breaches {
         let half_dt = R::of(fraction * self.model.time_step);
         let kick = fraction > 0.0;
         let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
@@ -95,9 +97,6 @@ impl<R: Real> CpuBackend<R> {
                             ..Breaches::NONE
                         });
                     }
-                    if !guarded {
-                        return None;
-                    }
                     // Nothing is built for a particle that trips nothing: the
                     // common case costs the compares alone.
                     let out = (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
@@ -112,17 +111,36 @@ impl<R: Real> CpuBackend<R> {
         })
     }
 
-    /// Drift, and report the first particle whose state is no longer finite.
-    pub(crate) fn drifts(&mut self) -> Option<u32> {
+    /// The first pass of a step: the kick over `fraction` of the step, the
+    /// drift, and the checks of the new state, in one sweep over the particles
+    /// (one read and write of each record instead of three).
+    pub(crate) fn kick_drift(&mut self, fraction: f64) -> Drifted {
+        let half_dt = R::of(fraction * self.model.time_step);
         let dt = R::of(self.model.time_step);
-        let shapes = &self.shapes;
+        let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
+        let (anchors, limit2) = self.lists.anchors();
+        // A list built for other particles (none yet, or before a removal) is stale.
+        let listed = anchors.len() == self.particles.len();
         self.pool.install(|| {
             self.particles
                 .par_iter_mut()
-                .filter_map(|p| {
+                .zip(force.par_iter().zip(torque.par_iter()))
+                .enumerate()
+                .map(|(i, (p, (f, t)))| {
                     match p.anisotropic(shapes) {
-                        None => drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt),
+                        None => {
+                            if fraction > 0.0 {
+                                let (inv_m, inv_i) = (R::one() / p.mass, R::one() / p.inertia);
+                                half_kick(&mut p.vel, &mut p.omega, f, t, inv_m, inv_i, half_dt);
+                            }
+                            drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt);
+                        }
                         Some(per_mass) => {
+                            if fraction > 0.0 {
+                                p.vel += f * (half_dt / p.mass);
+                                let inv = per_mass.map(|i| R::one() / (i * p.mass));
+                                half_kick_spin(&mut p.omega, t, &p.orient, &inv, half_dt);
+                            }
                             p.pos += p.vel * dt;
                             let inertia = per_mass * p.mass;
                             free_rotation(&mut p.orient, &mut p.omega, &inertia, dt);
@@ -134,9 +152,35 @@ impl<R: Real> CpuBackend<R> {
                         .chain(p.vel.iter())
                         .chain(p.omega.iter())
                         .all(|c| c.is_finite());
-                    (!finite).then_some(p.id)
+                    Drifted {
+                        non_finite: if finite { u32::MAX } else { p.id },
+                        stale: !listed || (p.pos - anchors[i]).norm_squared() > limit2,
+                    }
                 })
-                .min()
+                .reduce(|| Drifted::NONE, Drifted::either)
         })
+    }
+}
+
+/// What the kick-and-drift pass found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Drifted {
+    /// The lowest id whose state is no longer finite, or `u32::MAX`.
+    pub non_finite: u32,
+    /// Some particle moved beyond half the skin since the lists were built.
+    pub stale: bool,
+}
+
+impl Drifted {
+    const NONE: Drifted = Drifted {
+        non_finite: u32::MAX,
+        stale: false,
+    };
+
+    fn either(self, o: Drifted) -> Drifted {
+        Drifted {
+            non_finite: self.non_finite.min(o.non_finite),
+            stale: self.stale || o.stale,
+        }
     }
 }

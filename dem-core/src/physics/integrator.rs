@@ -11,7 +11,7 @@
 //! reported at the end of a step. docs/PHYSICS.md, "Integrators".
 
 use crate::real::Real;
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// The time integrator a scene chooses.
@@ -63,10 +63,33 @@ pub fn drift<R: Real>(
 ) {
     *pos += vel * dt;
     if *omega != Vector3::zeros() {
-        let turn = UnitQuaternion::from_scaled_axis(omega * dt);
+        let turn = turn_by(omega * dt);
         // Renormalise: products of unit quaternions drift off unit length in floating point.
         *orient = UnitQuaternion::new_normalize((turn * *orient).into_inner());
     }
+}
+
+/// The turn by the rotation vector `v` (angle |v| about v / |v|), as
+/// `UnitQuaternion::from_scaled_axis`. A step turns a particle by a small
+/// angle, for which cos(|v|/2) and sin(|v|/2) / |v| are their Taylor series to
+/// the x^6 term (x = |v|/2 below 0.01: the first term left out is below 1e-21
+/// of the result, far under rounding), without a square root or sine: the
+/// sphere drift's cost was mostly the sine and cosine (docs/BENCHMARKS.md).
+#[inline(always)]
+pub fn turn_by<R: Real>(v: Vector3<R>) -> UnitQuaternion<R> {
+    let x2 = v.norm_squared() * R::of(0.25);
+    let (cos, sin_over_angle) = if x2 < R::of(1e-4) {
+        let c = R::one() - x2 * (R::of(0.5) - x2 * (R::of(1.0 / 24.0) - x2 * R::of(1.0 / 720.0)));
+        let s = R::of(0.5)
+            * (R::one()
+                - x2 * (R::of(1.0 / 6.0) - x2 * (R::of(1.0 / 120.0) - x2 * R::of(1.0 / 5040.0))));
+        (c, s)
+    } else {
+        let x = x2.sqrt();
+        let (s, c) = x.sin_cos();
+        (c, s / (x + x))
+    };
+    UnitQuaternion::new_unchecked(Quaternion::from_parts(cos, v * sin_over_angle))
 }
 
 /// A kick of the spin of a body whose principal moments `inv_inertia`
@@ -229,6 +252,25 @@ mod tests {
             // the larger is 1.88 in size, so 100 steps grow x by about 1e27.
             let (_, far) = oscillator(scheme, 2.1, 100);
             assert!(far > 1e20, "{scheme:?} stayed at {far} beyond w dt = 2");
+        }
+    }
+
+    #[test]
+    fn the_turn_of_a_step_is_the_exact_rotation() {
+        // Angles from 1e-9 to 0.1 rad, both sides of the series' threshold (0.02 rad):
+        // within a few rounding errors of nalgebra's sine-and-cosine form.
+        let mut rng = crate::rng::SplitMix64::new(7);
+        for k in 0..2000 {
+            let angle = 10f64.powf(-9.0 + 8.0 * k as f64 / 2000.0);
+            let axis = rng.unit_vector();
+            let v = axis * angle;
+            let ours = turn_by(v).into_inner();
+            let exact = UnitQuaternion::from_scaled_axis(v).into_inner();
+            assert!(
+                (ours.coords - exact.coords).amax() <= 4.0 * f64::EPSILON,
+                "angle {angle}: {ours:?} against {exact:?}"
+            );
+            assert!((ours.norm() - 1.0).abs() <= 4.0 * f64::EPSILON);
         }
     }
 
