@@ -5,7 +5,7 @@
 # d = 10 mm, laterally periodic, hooke with tangential history); ours runs the lab
 # bead bed of dem_core::bed (d = 8 mm, walls, stick-slip). Both are about 18
 # diameters deep with about 5 contacts per particle. Prints particle-steps per
-# second and the ratios, for our default gather and for --pairs-once. Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000]
+# second and the ratios, for the gather (--gather) and for pair-once (--pairs-once, the default up to a million spheres). Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 anchor="$root/../shared/anchors/liggghts"
@@ -33,7 +33,7 @@ printf "%-8s %-8s %-12s %-14s %-6s %-16s %s\n" N steps LIGGGHTS "dem-cpu gather"
 for pair in "2000 $steps_small" "20000 $steps_large"; do
   set -- $pair
   l=$(loop_rate "$1" "$2")
-  g=$(ours_rate "$1" "$2")
+  g=$(ours_rate "$1" "$2" --gather)
   p=$(ours_rate "$1" "$2" --pairs-once)
   printf "%-8s %-8s %-12s %-14s %-6.2f %-16s %.2f\n" "$1" "$2" "$l" "$g" "$(python3 -c "print($g/$l)")" "$p" "$(python3 -c "print($p/$l)")"
 done

@@ -31,6 +31,7 @@ mod checks;
 mod forces;
 mod integrate;
 mod neighbours;
+mod order;
 mod pairs_once;
 mod sinks;
 mod walls;
@@ -63,11 +64,12 @@ pub struct CpuOptions {
     pub threads: usize,
     /// Verlet skin as a fraction of the largest particle diameter.
     pub skin: f64,
-    /// Evaluate each pair once into a buffer (80 bytes per listed pair: 2 to 3
-    /// times the memory) instead of from both sides; the same results to the bit. Stick-slip
-    /// scenes only: a Cundall-Strack scene ignores it. `None` chooses: on when the
-    /// scene has polyhedra (their contact costs far more than the buffer: 1.8 times
-    /// faster, docs/BENCHMARKS.md), off for spheres alone (memory first).
+    /// Evaluate each pair once into a buffer (about 90 bytes per listed pair:
+    /// 3 times the memory) instead of from both sides; the same results to the
+    /// bit. Stick-slip scenes only: a Cundall-Strack scene ignores it. `None`
+    /// chooses: on when the scene has polyhedra or at most `PAIRS_ONCE_UP_TO`
+    /// particles (1.5 to 1.8 times faster, docs/BENCHMARKS.md), off above, where
+    /// memory comes first (about 250 bytes per sphere instead of 740).
     pub pairs_once: Option<bool>,
 }
 
@@ -83,6 +85,11 @@ impl Default for CpuOptions {
 
 /// Skin chosen by measurement (docs/BENCHMARKS.md, "Broad phase").
 pub const DEFAULT_SKIN: f64 = 0.1;
+
+/// Sphere scenes of up to this many particles evaluate each pair once by
+/// default: its buffer (about 0.5 kB per sphere) is then at most half a
+/// gigabyte; larger runs keep the gather's 250 bytes per sphere.
+pub const PAIRS_ONCE_UP_TO: usize = 1_000_000;
 
 pub struct CpuBackend<R: Real = f64> {
     model: Model,
@@ -116,7 +123,8 @@ pub struct CpuBackend<R: Real = f64> {
 impl<R: Real> CpuBackend<R> {
     /// A backend over a copy of the model's particles.
     pub fn new(model: &Model, options: CpuOptions) -> Result<Self, StartError> {
-        let mut backend = Self::without_particles(model, options, model.max_radius())?;
+        let mut backend =
+            Self::without_particles(model, options, model.max_radius(), model.particles.len())?;
         backend.reset(Start::Scene(model))?;
         Ok(backend)
     }
@@ -129,7 +137,7 @@ impl<R: Real> CpuBackend<R> {
     pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, StartError> {
         let max_radius = model.max_radius();
         let mut inits = std::mem::take(&mut model.particles);
-        let mut backend = Self::without_particles(&model, options, max_radius)?;
+        let mut backend = Self::without_particles(&model, options, max_radius, inits.len())?;
         let mut particles = Vec::with_capacity(inits.len());
         const CHUNK: usize = 1 << 16;
         let shapes = &backend.shapes;
@@ -149,11 +157,13 @@ impl<R: Real> CpuBackend<R> {
         Ok(backend)
     }
 
-    /// `max_radius` sizes the Verlet skin (the model may no longer hold its particles).
+    /// `max_radius` sizes the Verlet skin and `count` chooses the force pass
+    /// (the model may no longer hold its particles).
     fn without_particles(
         model: &Model,
         options: CpuOptions,
         max_radius: f64,
+        count: usize,
     ) -> Result<Self, StartError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
@@ -206,7 +216,9 @@ impl<R: Real> CpuBackend<R> {
             torque: Vec::new(),
             springs: None,
             lists: NeighbourList::new(skin),
-            pairs: (options.pairs_once.unwrap_or(model.has_polyhedra())
+            pairs: (options
+                .pairs_once
+                .unwrap_or(model.has_polyhedra() || count <= PAIRS_ONCE_UP_TO)
                 && !model.contact.tangential.has_history())
             .then(PairBuffer::default),
             steps: 0,
@@ -283,18 +295,17 @@ impl<R: Real> CpuBackend<R> {
         let t0 = Instant::now();
         // The first kick uses forces already checked finite (Verlet: the second
         // kick's check); symplectic Euler's drift check catches a non-finite one.
-        self.kicks(before, false);
-        let bad = self.drifts();
+        let drifted = self.kick_drift(before);
         self.steps += 1;
         let t1 = Instant::now();
         self.times.integrate += (t1 - t0).as_secs_f64();
-        if let Some(id) = bad {
-            return Err(self.non_finite(id));
+        if drifted.non_finite != u32::MAX {
+            return Err(self.non_finite(drifted.non_finite));
         }
         let removed = self.apply_sinks();
         let t2 = Instant::now();
         self.times.sinks += (t2 - t1).as_secs_f64();
-        if removed || self.pool.install(|| self.lists.stale(&self.particles)) {
+        if removed || drifted.stale {
             self.rebuild_lists();
         }
         let t3 = Instant::now();
@@ -303,7 +314,7 @@ impl<R: Real> CpuBackend<R> {
         let t4 = Instant::now();
         self.times.forces += (t4 - t3).as_secs_f64();
         // Symplectic Euler has no kick after the forces: the pass only checks.
-        let breaches = self.kicks(after, true);
+        let breaches = self.kick(after);
         self.times.integrate += t4.elapsed().as_secs_f64();
         if breaches.non_finite != u32::MAX {
             return Err(self.non_finite(breaches.non_finite));
@@ -348,9 +359,11 @@ impl<R: Real> Backend for CpuBackend<R> {
 
     fn query(&self, fields: Fields) -> State {
         let ps = &self.particles;
-        let pick = |on: bool, f: &dyn Fn(&Particle<R>) -> [f64; 3]| {
+        // The arrays in id order, whatever order the particles are kept in (order.rs).
+        let by_id = indices_by_id(ps);
+        let pick = |on: bool, f: &dyn Fn(usize) -> [f64; 3]| {
             if on {
-                ps.iter().map(f).collect()
+                by_id.iter().map(|&i| f(i)).collect()
             } else {
                 Vec::new()
             }
@@ -366,30 +379,23 @@ impl<R: Real> Backend for CpuBackend<R> {
                 discharged_mass: self.discharges.iter().fold(0.0, |m, d| m + d.mass),
                 peak_overlap: self.peak_overlap,
             },
-            ids: ps.iter().map(|p| p.id).collect(),
-            positions: pick(fields.positions, &|p| vec_to_f64(&p.pos)),
-            velocities: pick(fields.velocities, &|p| vec_to_f64(&p.vel)),
-            angular_velocities: pick(fields.angular_velocities, &|p| vec_to_f64(&p.omega)),
+            ids: by_id.iter().map(|&i| ps[i].id).collect(),
+            positions: pick(fields.positions, &|i| vec_to_f64(&ps[i].pos)),
+            velocities: pick(fields.velocities, &|i| vec_to_f64(&ps[i].vel)),
+            angular_velocities: pick(fields.angular_velocities, &|i| vec_to_f64(&ps[i].omega)),
             orientations: if fields.orientations {
-                ps.iter()
-                    .map(|p| {
-                        let q = p.orient.quaternion();
+                by_id
+                    .iter()
+                    .map(|&i| {
+                        let q = ps[i].orient.quaternion();
                         [q.w.to_f64(), q.i.to_f64(), q.j.to_f64(), q.k.to_f64()]
                     })
                     .collect()
             } else {
                 Vec::new()
             },
-            forces: if fields.forces {
-                self.force.iter().map(vec_to_f64).collect()
-            } else {
-                Vec::new()
-            },
-            torques: if fields.torques {
-                self.torque.iter().map(vec_to_f64).collect()
-            } else {
-                Vec::new()
-            },
+            forces: pick(fields.forces, &|i| vec_to_f64(&self.force[i])),
+            torques: pick(fields.torques, &|i| vec_to_f64(&self.torque[i])),
         }
     }
 
@@ -437,4 +443,18 @@ impl<R: Real> Backend for CpuBackend<R> {
         self.set_particles(particles, steps);
         Ok(())
     }
+}
+
+/// The particles' indices in ascending id order, by placing each at its id:
+/// linear in the number of ids (unique, below the scene's particle count).
+fn indices_by_id<R: Real>(ps: &[Particle<R>]) -> Vec<usize> {
+    let ids = ps.iter().map(|p| p.id as usize + 1).max().unwrap_or(0);
+    let mut at = vec![u32::MAX; ids];
+    for (i, p) in ps.iter().enumerate() {
+        at[p.id as usize] = i as u32;
+    }
+    at.into_iter()
+        .filter(|&i| i != u32::MAX)
+        .map(|i| i as usize)
+        .collect()
 }

@@ -43,18 +43,23 @@ impl<R: Real> Default for PairResult<R> {
 /// with the lower id) in the order of that particle's row.
 #[derive(Clone, Debug)]
 pub struct PairBuffer<R: Real> {
-    /// Slots of particle i: `start[i]..start[i + 1]`.
-    start: Vec<u32>,
     /// (owner, partner) of each slot, by index into the particle array.
     pairs: Vec<(u32, u32)>,
+    /// For each entry of the neighbour list's rows, the slot of its pair, with
+    /// `PARTNER_OWNS` set where the partner owns it: the sum finds a pair's
+    /// result without searching.
+    row_slots: Vec<u32>,
     results: Vec<PairResult<R>>,
 }
+
+/// Marks a row entry whose pair is owned by the partner.
+const PARTNER_OWNS: u32 = 1 << 31;
 
 impl<R: Real> Default for PairBuffer<R> {
     fn default() -> Self {
         Self {
-            start: Vec::new(),
             pairs: Vec::new(),
+            row_slots: Vec::new(),
             results: Vec::new(),
         }
     }
@@ -63,24 +68,49 @@ impl<R: Real> Default for PairBuffer<R> {
 impl<R: Real> PairBuffer<R> {
     /// Bytes held (for the memory report).
     pub fn bytes(&self) -> usize {
-        4 * self.start.capacity()
-            + std::mem::size_of::<(u32, u32)>() * self.pairs.capacity()
+        std::mem::size_of::<(u32, u32)>() * self.pairs.capacity()
+            + 4 * self.row_slots.capacity()
             + std::mem::size_of::<PairResult<R>>() * self.results.capacity()
     }
 
     /// Lays out the slots after a list rebuild.
     pub fn rebuild(&mut self, particles: &[Particle<R>], lists: &NeighbourList<R>) {
-        self.start.clear();
+        let n = particles.len();
+        let owned = |i: usize, j: u32| particles[i].id < particles[j as usize].id;
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
         self.pairs.clear();
-        self.start.push(0);
-        for (i, me) in particles.iter().enumerate() {
-            for &j in lists.particles.of(i) {
-                if me.id < particles[j as usize].id {
-                    self.pairs.push((i as u32, j));
-                }
-            }
-            self.start.push(self.pairs.len() as u32);
+        for i in 0..n {
+            let row = lists.particles.of(i);
+            self.pairs
+                .extend(row.iter().filter(|&&j| owned(i, j)).map(|&j| (i as u32, j)));
+            start.push(self.pairs.len() as u32);
         }
+        assert!(
+            self.pairs.len() < PARTNER_OWNS as usize,
+            "fewer than 2^31 listed pairs"
+        );
+        let pairs = &self.pairs;
+        self.row_slots = (0..n)
+            .into_par_iter()
+            .flat_map_iter(|i| {
+                let mut own = start[i];
+                let start = &start;
+                lists.particles.of(i).iter().map(move |&j| {
+                    if owned(i, j) {
+                        own += 1;
+                        own - 1
+                    } else {
+                        // The partner's slot for this pair, in the partner's range.
+                        let (from, to) = (start[j as usize], start[j as usize + 1]);
+                        let k = (from..to)
+                            .find(|&k| pairs[k as usize].1 as usize == i)
+                            .expect("a listed pair has a slot");
+                        k | PARTNER_OWNS
+                    }
+                })
+            })
+            .collect();
         self.results.resize(self.pairs.len(), PairResult::default());
     }
 
@@ -132,30 +162,18 @@ impl<R: Real> PairBuffer<R> {
             contacts: 0,
             deepest: Deepest::NONE,
         };
-        let mut own = self.start[i] as usize;
-        for &j in lists.particles.of(i) {
-            let other = &particles[j as usize];
-            if me.id < other.id {
-                let r = &self.results[own];
-                own += 1;
-                if r.touching {
-                    sum.force += r.force_on_a;
-                    sum.torque += r.torque_on_a;
-                }
+        let row = lists.particles.start[i] as usize..lists.particles.start[i + 1] as usize;
+        for &slot in &self.row_slots[row] {
+            let r = &self.results[(slot & !PARTNER_OWNS) as usize];
+            if !r.touching {
+                continue;
+            }
+            if slot & PARTNER_OWNS == 0 {
+                sum.force += r.force_on_a;
+                sum.torque += r.torque_on_a;
             } else {
-                // The partner owns the pair: find it among the partner's slots.
-                let from = self.start[j as usize] as usize;
-                let to = self.start[j as usize + 1] as usize;
-                let k = from
-                    + self.pairs[from..to]
-                        .iter()
-                        .position(|&(_, p)| p as usize == i)
-                        .expect("a listed pair has a slot");
-                let r = &self.results[k];
-                if r.touching {
-                    sum.force -= r.force_on_a;
-                    sum.torque += r.torque_on_b;
-                }
+                sum.force -= r.force_on_a;
+                sum.torque += r.torque_on_b;
             }
         }
         // Pair contacts and the deepest pair overlap come from `evaluate`.

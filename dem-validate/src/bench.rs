@@ -8,7 +8,7 @@ use crate::{Failure, Precision};
 use clap::Args;
 use dem_core::bench_bed::{bed_of, BedParticles, DT};
 use dem_core::scene::{PolyhedronContact, Scene};
-use dem_core::{Backend, Fields, Model, Real, Start};
+use dem_core::{Backend, Fields, Model, Real, Start, State};
 use dem_cpu::{CpuBackend, CpuOptions, DEFAULT_SKIN};
 use std::time::Instant;
 
@@ -40,11 +40,29 @@ pub struct BenchArgs {
     /// Which backend is timed (the GPU computes in f32 and settles the bed itself).
     #[arg(long, value_enum, default_value_t = crate::BackendChoice::Cpu)]
     pub backend: crate::BackendChoice,
-    /// Evaluate each contact once into a buffer instead of from both sides: the same
-    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
-    /// always on for scenes with polyhedra).
+    #[command(flatten)]
+    pub force_pass: crate::ForcePass,
+    /// Keep the settled bed in this folder and start from it when it is there
+    /// (a bed depends only on --n, --shape, --rule and --settle): timing runs then
+    /// skip the settling, which takes minutes for large beds.
     #[arg(long)]
-    pub pairs_once: bool,
+    pub bed_cache: Option<std::path::PathBuf>,
+    /// Time K x K copies of the settled bed side by side in one box K times as
+    /// wide (N K^2 particles, the same depth): beds of millions of particles
+    /// without settling millions.
+    #[arg(long, default_value_t = 1)]
+    pub tile: usize,
+    /// Steps run before the timing starts (the restart's first steps rebuild
+    /// lists and touch all memory).
+    #[arg(long, default_value_t = 100)]
+    pub warmup: u64,
+}
+
+impl BenchArgs {
+    /// Particles timed: the settled bed's N times the tiles.
+    fn timed_n(&self) -> usize {
+        self.n * self.tile * self.tile
+    }
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,13 +77,13 @@ pub enum Rule {
     Exact,
 }
 
-/// The bench bed with restitution `e` (a low one settles it faster).
-fn bed(args: &BenchArgs, e: f64) -> Scene {
+/// The bench bed of `n` particles with restitution `e` (a low one settles it faster).
+fn bed(args: &BenchArgs, n: usize, e: f64) -> Scene {
     let particles = match args.shape {
         BedShape::Spheres => BedParticles::Spheres,
         BedShape::Dodecahedra => BedParticles::Dodecahedra,
     };
-    let mut scene = bed_of(args.n, e, particles);
+    let mut scene = bed_of(n, e, particles);
     scene.contact.polyhedra = match args.rule {
         Rule::SeparatingAxis => PolyhedronContact::SeparatingAxis,
         Rule::Exact => PolyhedronContact::Exact,
@@ -82,9 +100,14 @@ pub fn peak_rss() -> Option<u64> {
 }
 
 pub fn bench(args: BenchArgs) -> Result<(), Failure> {
-    if args.n == 0 || args.steps == 0 {
+    if args.n == 0 || args.steps == 0 || args.tile == 0 {
         return Err(Failure::BadInput(
-            "--n and --steps must be at least 1".into(),
+            "--n, --steps and --tile must be at least 1".into(),
+        ));
+    }
+    if args.tile > 1 && args.settle == 0.0 {
+        return Err(Failure::BadInput(
+            "--tile copies a settled bed: give --settle above 0".into(),
         ));
     }
     if args.backend != crate::BackendChoice::Cpu {
@@ -101,7 +124,7 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     let gpu = crate::backends::gpu()?;
     let adapter = gpu.describe();
     let stop = |e: dem_core::RunError| Failure::Stopped(e.to_string());
-    let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
+    let timed_model = Model::from_scene(&bed(args, args.timed_n(), 0.45), "bench bed")?;
     let t0 = Instant::now();
     let mut sim = if args.settle > 0.0 {
         settled(args, &timed_model, |m, _| {
@@ -117,8 +140,8 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     sim.step(args.steps).map_err(stop)?;
     let wall = t1.elapsed().as_secs_f64();
     let after = sim.query(Fields::NONE).summary;
-    let rate = args.n as f64 * args.steps as f64 / wall;
-    println!("n                      {}", args.n);
+    let rate = args.timed_n() as f64 * args.steps as f64 / wall;
+    println!("n                      {}", args.timed_n());
     println!(
         "shape                  {:?} (separating-axis contact, f32)",
         args.shape
@@ -133,7 +156,7 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     println!("particle_steps_per_s   {rate:.4e}");
     println!(
         "contacts_per_particle  {:.3} counted once",
-        after.contacts as f64 / args.n as f64
+        after.contacts as f64 / args.timed_n() as f64
     );
     Ok(())
 }
@@ -145,31 +168,81 @@ fn settled<B: Backend>(
     timed_model: &Model,
     mut open: impl FnMut(&Model, bool) -> Result<B, Failure>,
 ) -> Result<B, Failure> {
+    let cached = args.bed_cache.as_ref().map(|dir| {
+        dir.join(format!(
+            "{:?}-{}-{:?}-{}.bed",
+            args.shape, args.n, args.rule, args.settle
+        ))
+    });
+    if let Some(state) = cached.as_deref().and_then(bed_file::read) {
+        let mut sim = open(timed_model, false)?;
+        sim.reset(Start::Saved(timed_model, &tiled(args, &state)))?;
+        return Ok(sim);
+    }
     let steps = (args.settle / DT).round() as u64;
     eprintln!(
         "settling {} {:?} for {} s ({steps} steps, e = 0.1)...",
         args.n, args.shape, args.settle
     );
-    let settle_model = Model::from_scene(&bed(args, 0.1), "bench bed")?;
+    let settle_model = Model::from_scene(&bed(args, args.n, 0.1), "bench bed")?;
     let mut settling = open(&settle_model, true)?;
     settling
         .step(steps)
         .map_err(|e| Failure::Stopped(e.to_string()))?;
     let state = settling.query(Fields::MOTION);
     drop(settling);
+    if let Some(path) = &cached {
+        bed_file::write(path, &state).map_err(|e| {
+            Failure::BadInput(format!(
+                "cannot keep the settled bed in {}: {e}; give --bed-cache a folder that exists and can be written",
+                path.display()
+            ))
+        })?;
+    }
     let mut sim = open(timed_model, false)?;
-    sim.reset(Start::Saved(timed_model, &state))?;
+    sim.reset(Start::Saved(timed_model, &tiled(args, &state)))?;
     Ok(sim)
+}
+
+/// `--tile` copies of a settled bed, copy (a, b) moved by (a, b) times the
+/// bed's side, ids numbered copy after copy (as the timed model's lattice).
+fn tiled(args: &BenchArgs, settled_bed: &State) -> State {
+    if args.tile == 1 {
+        return settled_bed.clone();
+    }
+    let side = match &bed(args, args.n, 0.1).walls[2].shape {
+        dem_core::scene::WallShape::Plane { point, .. } => point[0],
+        _ => unreachable!("the bench bed's third wall is the plane x = side"),
+    };
+    let bed = settled_bed;
+    let mut out = State::default();
+    for copy in 0..args.tile * args.tile {
+        let shift = [
+            (copy % args.tile) as f64 * side,
+            (copy / args.tile) as f64 * side,
+        ];
+        let first = (copy * args.n) as u32;
+        out.ids.extend(bed.ids.iter().map(|id| first + id));
+        out.positions.extend(
+            bed.positions
+                .iter()
+                .map(|p| [p[0] + shift[0], p[1] + shift[1], p[2]]),
+        );
+        out.velocities.extend(&bed.velocities);
+        out.angular_velocities.extend(&bed.angular_velocities);
+        out.orientations.extend(&bed.orientations);
+    }
+    out
 }
 
 fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
-        pairs_once: args.pairs_once.then_some(true),
+        pairs_once: args.force_pass.pairs_once(),
     };
     let rss_start = peak_rss().unwrap_or(0);
-    let timed_model = Model::from_scene(&bed(args, 0.45), "bench bed")?;
+    let timed_model = Model::from_scene(&bed(args, args.timed_n(), 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
     let mut sim = if args.settle > 0.0 {
@@ -182,8 +255,8 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         CpuBackend::<R>::from_model(timed_model, options)?
     };
     let settle_wall = t0.elapsed().as_secs_f64();
-    // Warm-up: the restart's first steps rebuild lists and touch all memory.
-    sim.step(100).map_err(|e| Failure::Stopped(e.to_string()))?;
+    sim.step(args.warmup)
+        .map_err(|e| Failure::Stopped(e.to_string()))?;
     let before = sim.query(Fields::NONE).summary;
     let builds_before = sim.list_builds();
     let stages_before = sim.stage_times();
@@ -192,14 +265,14 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::Stopped(e.to_string()))?;
     let wall = t1.elapsed().as_secs_f64();
     let after = sim.query(Fields::NONE).summary;
-    let rate = args.n as f64 * args.steps as f64 / wall;
+    let rate = args.timed_n() as f64 * args.steps as f64 / wall;
     let threads = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads)
         .build()
         .map(|p| p.current_num_threads())
         .unwrap_or(1);
     let rss = peak_rss().unwrap_or(0);
-    println!("n                      {}", args.n);
+    println!("n                      {}", args.timed_n());
     println!(
         "shape                  {:?} ({:?} contact)",
         args.shape, args.rule
@@ -219,8 +292,8 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     // contact/atom counts a pair at each of its particles, about twice this.
     println!(
         "contacts_per_particle  {:.3} counted once ({:.2} seen from each particle)",
-        after.contacts as f64 / args.n as f64,
-        2.0 * after.contacts as f64 / args.n as f64
+        after.contacts as f64 / args.timed_n() as f64,
+        2.0 * after.contacts as f64 / args.timed_n() as f64
     );
     println!(
         "kinetic_energy_j       {:.3e} -> {:.3e}",
@@ -238,13 +311,64 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     );
     println!(
         "state_bytes_per_particle {:.0}",
-        sim.state_bytes() as f64 / args.n as f64
+        sim.state_bytes() as f64 / args.timed_n() as f64
     );
     println!(
         "peak_rss_bytes_per_particle {:.0} (peak {:.1} MiB, {:.1} MiB before building)",
-        (rss.saturating_sub(rss_start)) as f64 / args.n as f64,
+        (rss.saturating_sub(rss_start)) as f64 / args.timed_n() as f64,
         rss as f64 / 1048576.0,
         rss_start as f64 / 1048576.0
     );
     Ok(())
+}
+
+/// A settled bed kept between bench runs: the motion fields of a `State`
+/// as little-endian numbers behind a one-line header. A file that does not
+/// read back whole is ignored (the bed is settled again and rewritten).
+mod bed_file {
+    use dem_core::State;
+    use std::path::Path;
+
+    const HEADER: &[u8] = b"dem-validate bench bed v1\n";
+
+    pub fn write(path: &Path, s: &State) -> std::io::Result<()> {
+        let mut out = HEADER.to_vec();
+        out.extend((s.ids.len() as u64).to_le_bytes());
+        for (k, id) in s.ids.iter().enumerate() {
+            out.extend(id.to_le_bytes());
+            let numbers = s.positions[k]
+                .iter()
+                .chain(&s.velocities[k])
+                .chain(&s.angular_velocities[k])
+                .chain(&s.orientations[k]);
+            for x in numbers {
+                out.extend(x.to_le_bytes());
+            }
+        }
+        std::fs::write(path, out)
+    }
+
+    pub fn read(path: &Path) -> Option<State> {
+        let bytes = std::fs::read(path).ok()?;
+        let mut rest = bytes.strip_prefix(HEADER)?;
+        let mut take = |k: usize| -> Option<&[u8]> {
+            let (head, tail) = rest.split_at_checked(k)?;
+            rest = tail;
+            Some(head)
+        };
+        let n = u64::from_le_bytes(take(8)?.try_into().ok()?) as usize;
+        let mut s = State::default();
+        for _ in 0..n {
+            s.ids.push(u32::from_le_bytes(take(4)?.try_into().ok()?));
+            let mut x = [0.0; 13];
+            for v in &mut x {
+                *v = f64::from_le_bytes(take(8)?.try_into().ok()?);
+            }
+            s.positions.push([x[0], x[1], x[2]]);
+            s.velocities.push([x[3], x[4], x[5]]);
+            s.angular_velocities.push([x[6], x[7], x[8]]);
+            s.orientations.push([x[9], x[10], x[11], x[12]]);
+        }
+        take(1).is_none().then_some(s)
+    }
 }

@@ -37,6 +37,31 @@ pub enum BackendChoice {
     Auto,
 }
 
+/// How the CPU backend's force pass meets each pair (the same results to the bit).
+#[derive(clap::Args, Clone, Copy, Debug, Default)]
+pub struct ForcePass {
+    /// Evaluate each contact once into a buffer [default for polyhedra and for
+    /// up to a million spheres]: about 1.5 times faster than from both sides, 3 times
+    /// the memory (stick-slip scenes only).
+    #[arg(long, conflicts_with = "gather")]
+    pub pairs_once: bool,
+    /// Evaluate each contact from both sides, without the buffer [default above a
+    /// million spheres]: about 250 bytes per sphere.
+    #[arg(long)]
+    pub gather: bool,
+}
+
+impl ForcePass {
+    /// `CpuOptions::pairs_once`: forced on, forced off, or the backend's choice.
+    pub fn pairs_once(self) -> Option<bool> {
+        match (self.pairs_once, self.gather) {
+            (true, _) => Some(true),
+            (_, true) => Some(false),
+            _ => None,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Precision {
     /// Double precision: the accuracy reference.

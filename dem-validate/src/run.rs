@@ -39,11 +39,8 @@ pub struct RunArgs {
     /// Floating-point type [default: f64 on the CPU, f32 on the GPU, which has no f64].
     #[arg(long, value_enum)]
     pub precision: Option<Precision>,
-    /// Evaluate each contact once into a buffer instead of from both sides: the same
-    /// results to the bit, about 20 % faster, 2 to 3 times the memory (stick-slip scenes only;
-    /// always on for scenes with polyhedra).
-    #[arg(long)]
-    pub pairs_once: bool,
+    #[command(flatten)]
+    pub force_pass: crate::ForcePass,
     /// Also write particle trajectories (trace.csv) at the scene's trace interval.
     #[arg(long)]
     pub trace: bool,
@@ -129,7 +126,7 @@ pub fn run(args: RunArgs) -> Result<(), Failure> {
     let options = CpuOptions {
         threads: args.threads,
         skin: args.skin,
-        pairs_once: args.pairs_once.then_some(true),
+        pairs_once: args.force_pass.pairs_once(),
     };
     // The backend takes the particles; keep what the report needs.
     let (count, mass) = (model.particles.len(), model.total_mass());

@@ -60,7 +60,9 @@ pub fn sphere_sphere<R: Real>(
         return None;
     }
     let dist = dist2.sqrt();
-    let normal = d / dist;
+    // One division and three products instead of three divisions: the
+    // division's latency sat on the path of every contact (docs/BENCHMARKS.md).
+    let normal = d * (R::one() / dist);
     let overlap = reach - dist;
     let point = pa - normal * (ra - overlap * R::of(0.5));
     Some(ContactGeometry {

@@ -16,7 +16,8 @@ fn sphere_sphere(pa: vec3<f32>, ra: f32, pb: vec3<f32>, rb: f32) -> ContactGeome
         return no_contact();
     }
     let dist = sqrt(dist2);
-    let normal = d / dist;
+    // One division, three products (dem-core contact_law.rs).
+    let normal = d * (1.0 / dist);
     let overlap = reach - dist;
     let point = pa - normal * (ra - overlap * 0.5);
     return ContactGeometry(normal, overlap, point, 0.0, true);

@@ -250,7 +250,7 @@ fn run_one(dir: &Path) -> Result<(), Failure> {
         threads: 1,
         backend: BackendChoice::Cpu,
         precision: Some(Precision::F64),
-        pairs_once: false,
+        force_pass: Default::default(),
         trace: true,
         skin: dem_cpu::DEFAULT_SKIN,
         quiet: true,
