@@ -7,10 +7,12 @@ mod bench;
 mod chart;
 mod compare;
 mod discharge;
+mod gate;
 mod pareto;
 mod run;
 mod stability;
 mod suite;
+mod workload;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -75,6 +77,14 @@ enum Command {
     /// rules and skins; cost against error with the Pareto front, written as
     /// docs/validation/PARETO.md with its chart and a table of every point.
     Pareto(pareto::ParetoArgs),
+    /// A small fixed workload of a hot path (a sphere step, a polyhedron step, a
+    /// neighbour rebuild) on one thread, with a checksum of the final state: what
+    /// the instruction-count gate counts under callgrind.
+    Workload(workload::WorkloadArgs),
+    /// The instruction-count gate: each workload under valgrind's callgrind, its
+    /// step loop's count against data/perf/instructions.csv. Exit code 1 when a
+    /// count grows by more than 3 %; `--update "why"` rewrites the baseline.
+    Gate(gate::GateArgs),
 }
 
 fn main() -> ExitCode {
@@ -86,6 +96,8 @@ fn main() -> ExitCode {
         Command::Suite(args) => suite::suite(args),
         Command::Stability(args) => stability::stability(args),
         Command::Pareto(args) => pareto::pareto(args),
+        Command::Workload(args) => workload::workload(args),
+        Command::Gate(args) => gate::gate(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
