@@ -323,6 +323,18 @@ mod tests {
         }
     }
 
+    /// Side by side the dodecahedra are apart but within each other's bounding
+    /// sphere, so the separating-axis test runs on them (the near misses).
+    #[test]
+    fn neighbouring_columns_are_near_misses() {
+        let model = Model::from_scene(&Case::PolyhedronStep.scene(), "columns").unwrap();
+        let (a, b) = (&model.particles[0], &model.particles[1]);
+        let gap = (a.position - b.position).norm();
+        assert!(gap < a.radius + b.radius, "{gap} m apart");
+        // Apart: the 225 contacts of the test above are all face on face in a column.
+        assert!((a.position.z - b.position.z).abs() < 1e-12);
+    }
+
     #[test]
     fn a_changed_value_changes_the_checksum() {
         let mut state = State {
