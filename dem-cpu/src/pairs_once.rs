@@ -4,8 +4,9 @@
 //! gather does, taking each pair's result from the buffer. The sums are the
 //! same numbers in the same order, so the results are bitwise those of the
 //! gather (tested) and still independent of the thread count. It trades
-//! 80 bytes per listed pair (513 to 719 B of state per sphere, against 240)
-//! for evaluating each contact once instead of twice (about 20 % faster).
+//! 80 bytes per listed pair and 4 per row entry (about 740 B of state per
+//! sphere in a settled bed, against 244) for evaluating each contact once
+//! instead of twice (1.5 times faster for spheres: docs/BENCHMARKS.md).
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
 
 use crate::checks::Deepest;
