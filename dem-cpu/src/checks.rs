@@ -40,6 +40,25 @@ impl Deepest {
             self
         }
     }
+
+    /// Raises this to a contact's overlap relative to its smaller radius if
+    /// that is deeper: `max` of the contact's ratio, with the division paid only
+    /// by a contact that may win. The product test skips only ratios that are
+    /// surely lower: its margin of 4 epsilon of `R` exceeds the roundings of the
+    /// ratio and of the two products.
+    #[inline(always)]
+    pub fn raise<R: Real>(&mut self, overlap: R, r_min: R, a: u32, b: Option<u32>, element: u32) {
+        let margin = 1.0 + 4.0 * R::default_epsilon().to_f64();
+        if overlap.to_f64() * margin < self.ratio * r_min.to_f64() {
+            return;
+        }
+        *self = self.max(Deepest {
+            ratio: (overlap / r_min).to_f64(),
+            a,
+            b,
+            element,
+        });
+    }
 }
 
 impl<R: Real> CpuBackend<R> {
@@ -129,5 +148,42 @@ impl<R: Real> CpuBackend<R> {
             &self.model,
             self.steps,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Deepest;
+
+    /// `raise` must pick exactly what `max` of every contact's ratio picks,
+    /// ties (to the lower id) and near-ties included, in f64 and f32.
+    fn raise_matches_max<R: dem_core::real::Real>() {
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut raised, mut exact) = (Deepest::NONE, Deepest::NONE);
+        for k in 0..20_000u32 {
+            let r_min = R::of(0.003 + 0.002 * next());
+            // Overlaps clustered on a few values so that ratios tie and nearly tie.
+            let overlap = R::of((1e-5 * (1.0 + (k % 7) as f64)).min(next() * 1e-4)) * r_min
+                / R::of(0.004);
+            let id = 1000 - (k % 1000);
+            raised.raise(overlap, r_min, id, Some(id + 1), 0);
+            exact = exact.max(Deepest {
+                ratio: (overlap / r_min).to_f64(),
+                a: id,
+                b: Some(id + 1),
+                element: 0,
+            });
+            assert_eq!(raised, exact, "contact {k}");
+        }
+    }
+
+    #[test]
+    fn raise_keeps_the_deepest_exactly_as_max_does() {
+        raise_matches_max::<f64>();
+        raise_matches_max::<f32>();
     }
 }

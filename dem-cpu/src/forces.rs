@@ -170,14 +170,15 @@ pub fn gather<R: Real>(
             (other, me, false)
         };
         let spring = swap.as_mut().map(|w| (w, other.id as u64));
-        let Some((f, deepest)) = pair_contact(a, b, laws, shapes, spring) else {
+        let Some((f, overlap)) = pair_contact(a, b, laws, shapes, spring) else {
             continue;
         };
         if mine {
             sum.force += f.force_on_a;
             sum.torque += f.torque_on_a;
             sum.contacts += 1;
-            sum.deepest = sum.deepest.max(deepest);
+            let r_min = a.radius.min(b.radius);
+            sum.deepest.raise(overlap, r_min, a.id, Some(b.id), 0);
         } else {
             sum.force -= f.force_on_a;
             sum.torque += f.torque_on_b;
@@ -202,7 +203,7 @@ pub fn gather<R: Real>(
 }
 
 /// The contact of two particles, `a` the lower id, if they touch: its force and
-/// its overlap relative to the smaller radius. The one place a particle pair is
+/// its overlap. The one place a particle pair is
 /// evaluated, by the gather and by the pair-once pass alike. `spring` is the
 /// pair's spring store and key (Cundall-Strack only), looked up only on contact.
 #[inline(always)]
@@ -212,7 +213,7 @@ pub fn pair_contact<R: Real>(
     laws: &Laws<R>,
     shapes: &Shapes<R>,
     spring: Option<(&mut SpringSwap<R>, SpringKey)>,
-) -> Option<(ContactForce<R>, Deepest)> {
+) -> Option<(ContactForce<R>, R)> {
     // Spheres straight to their rule: the hot loop of a sphere scene stays small.
     let geo = if a.is_sphere() && b.is_sphere() {
         sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?
@@ -227,13 +228,7 @@ pub fn pair_contact<R: Real>(
         let spring = spring.map(|(w, key)| w.slot(key));
         contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring)
     };
-    let deepest = Deepest {
-        ratio: (geo.overlap / a.radius.min(b.radius)).to_f64(),
-        a: a.id,
-        b: Some(b.id),
-        element: 0,
-    };
-    Some((f, deepest))
+    Some((f, geo.overlap))
 }
 
 /// The contact of two particles of which at least one is a polyhedron, by the

@@ -125,20 +125,24 @@ impl<R: Real> PairBuffer<R> {
         self.results
             .par_iter_mut()
             .zip(self.pairs.par_iter())
-            .map(|(slot, &(i, j))| {
-                let (a, b) = (&particles[i as usize], &particles[j as usize]);
-                let Some((f, deepest)) = pair_contact(a, b, laws, shapes, None) else {
-                    slot.touching = false;
-                    return (0, Deepest::NONE);
-                };
-                *slot = PairResult {
-                    touching: true,
-                    force_on_a: f.force_on_a,
-                    torque_on_a: f.torque_on_a,
-                    torque_on_b: f.torque_on_b,
-                };
-                (1, deepest)
-            })
+            .fold(
+                || (0, Deepest::NONE),
+                |(contacts, mut deepest), (slot, &(i, j))| {
+                    let (a, b) = (&particles[i as usize], &particles[j as usize]);
+                    let Some((f, overlap)) = pair_contact(a, b, laws, shapes, None) else {
+                        slot.touching = false;
+                        return (contacts, deepest);
+                    };
+                    *slot = PairResult {
+                        touching: true,
+                        force_on_a: f.force_on_a,
+                        torque_on_a: f.torque_on_a,
+                        torque_on_b: f.torque_on_b,
+                    };
+                    deepest.raise(overlap, a.radius.min(b.radius), a.id, Some(b.id), 0);
+                    (contacts + 1, deepest)
+                },
+            )
             .reduce(|| (0, Deepest::NONE), |x, y| (x.0 + y.0, x.1.max(y.1)))
     }
 

@@ -5,7 +5,6 @@
 //! across two coplanar elements is one contact: docs/PHYSICS.md, "Walls"),
 //! and the sum of a particle's wall forces after its particle contacts.
 
-use crate::checks::Deepest;
 use crate::forces::{Gathered, Laws, Scratch, SpringSwap, WALL_KEY};
 use crate::particles::Particle;
 use crate::shapes::Shapes;
@@ -250,10 +249,6 @@ fn add_wall_contact<R: Real>(
     sum.force += f.force_on_a;
     sum.torque += f.torque_on_a;
     sum.contacts += 1;
-    sum.deepest = sum.deepest.max(Deepest {
-        ratio: (geo.overlap / me.radius).to_f64(),
-        a: me.id,
-        b: None,
-        element,
-    });
+    sum.deepest
+        .raise(geo.overlap, me.radius, me.id, None, element);
 }

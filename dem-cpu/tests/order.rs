@@ -58,7 +58,8 @@ fn one_steps_discharges_are_logged_in_id_order() {
     let mut s = Setup::new(1e-5, material(0.5, 0.3));
     for k in 0..20usize {
         let x = (19 - k) as f64 * 3.0 * R;
-        s.particles.push(sphere([x, 0.0, 0.5e-5], [0.0, 0.0, -1.0], [0.0; 3]));
+        s.particles
+            .push(sphere([x, 0.0, 0.5e-5], [0.0, 0.0, -1.0], [0.0; 3]));
     }
     s.sinks.push(Sink {
         point: [0.0, 0.0, 0.0],
