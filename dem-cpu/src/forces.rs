@@ -15,9 +15,9 @@ use dem_core::physics::contact_law::{
     ContactGeometry, ContactLaw, TangentialModel,
 };
 use dem_core::physics::material::MaterialTable;
-use dem_core::physics::narrow_phase::contact;
+use dem_core::physics::narrow_phase::{contact, contact_hinted};
 use dem_core::physics::pair_law::{pair_laws, PairLaw};
-use dem_core::physics::polyhedron_contact::Manifold;
+use dem_core::physics::polyhedron_contact::{Manifold, SatHint};
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -170,7 +170,7 @@ pub fn gather<R: Real>(
             (other, me, false)
         };
         let spring = swap.as_mut().map(|w| (w, other.id as u64));
-        let Some((f, deepest)) = pair_contact(a, b, laws, shapes, spring) else {
+        let Some((f, deepest)) = pair_contact(a, b, laws, shapes, spring, None) else {
             continue;
         };
         if mine {
@@ -204,7 +204,8 @@ pub fn gather<R: Real>(
 /// The contact of two particles, `a` the lower id, if they touch: its force and
 /// its overlap relative to the smaller radius. The one place a particle pair is
 /// evaluated, by the gather and by the pair-once pass alike. `spring` is the
-/// pair's spring store and key (Cundall-Strack only), looked up only on contact.
+/// pair's spring store and key (Cundall-Strack only), looked up only on contact;
+/// `hint` the pair's separating axis from the last step (pair-once mode).
 #[inline(always)]
 pub fn pair_contact<R: Real>(
     a: &Particle<R>,
@@ -212,12 +213,13 @@ pub fn pair_contact<R: Real>(
     laws: &Laws<R>,
     shapes: &Shapes<R>,
     spring: Option<(&mut SpringSwap<R>, SpringKey)>,
+    hint: Option<&mut SatHint>,
 ) -> Option<(ContactForce<R>, Deepest)> {
     // Spheres straight to their rule: the hot loop of a sphere scene stays small.
     let geo = if a.is_sphere() && b.is_sphere() {
         sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?
     } else {
-        shaped_contact(a, b, shapes)?
+        shaped_contact(a, b, shapes, hint)?
     };
     let m_eff = effective_mass(a.mass, Some(b.mass));
     let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
@@ -243,13 +245,14 @@ fn shaped_contact<R: Real>(
     a: &Particle<R>,
     b: &Particle<R>,
     shapes: &Shapes<R>,
+    hint: Option<&mut SatHint>,
 ) -> Option<ContactGeometry<R>> {
-    contact(
-        shapes.solid(a),
-        (&a.pos, &a.orient),
-        shapes.solid(b),
-        (&b.pos, &b.orient),
-    )
+    let (sa, sb) = (shapes.solid(a), shapes.solid(b));
+    let (at_a, at_b) = ((&a.pos, &a.orient), (&b.pos, &b.orient));
+    match hint {
+        Some(hint) => contact_hinted(sa, at_a, sb, at_b, hint),
+        None => contact(sa, at_a, sb, at_b),
+    }
     .map(|m| m.geometry())
 }
 

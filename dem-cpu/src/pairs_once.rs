@@ -15,6 +15,7 @@ use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
 use crate::walls::Walls;
+use dem_core::physics::polyhedron_contact::SatHint;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -48,6 +49,9 @@ pub struct PairBuffer<R: Real> {
     /// (owner, partner) of each slot, by index into the particle array.
     pairs: Vec<(u32, u32)>,
     results: Vec<PairResult<R>>,
+    /// Each slot's separating axis from the last step (polyhedra; reset at a
+    /// rebuild, which costs one full test per pair: rebuilds are rare).
+    hints: Vec<SatHint>,
 }
 
 impl<R: Real> Default for PairBuffer<R> {
@@ -56,6 +60,7 @@ impl<R: Real> Default for PairBuffer<R> {
             start: Vec::new(),
             pairs: Vec::new(),
             results: Vec::new(),
+            hints: Vec::new(),
         }
     }
 }
@@ -66,6 +71,12 @@ impl<R: Real> PairBuffer<R> {
         4 * self.start.capacity()
             + std::mem::size_of::<(u32, u32)>() * self.pairs.capacity()
             + std::mem::size_of::<PairResult<R>>() * self.results.capacity()
+            + std::mem::size_of::<SatHint>() * self.hints.capacity()
+    }
+
+    /// Slots holding a separating axis from the last step (for the tests).
+    pub fn hinted(&self) -> usize {
+        self.hints.iter().filter(|h| **h != SatHint::None).count()
     }
 
     /// Lays out the slots after a list rebuild.
@@ -82,6 +93,8 @@ impl<R: Real> PairBuffer<R> {
             self.start.push(self.pairs.len() as u32);
         }
         self.results.resize(self.pairs.len(), PairResult::default());
+        self.hints.clear();
+        self.hints.resize(self.pairs.len(), SatHint::None);
     }
 
     /// Pass 1: every pair once. Returns the pair contacts and the deepest overlap.
@@ -93,10 +106,11 @@ impl<R: Real> PairBuffer<R> {
     ) -> (usize, Deepest) {
         self.results
             .par_iter_mut()
+            .zip(self.hints.par_iter_mut())
             .zip(self.pairs.par_iter())
-            .map(|(slot, &(i, j))| {
+            .map(|((slot, hint), &(i, j))| {
                 let (a, b) = (&particles[i as usize], &particles[j as usize]);
-                let Some((f, deepest)) = pair_contact(a, b, laws, shapes, None) else {
+                let Some((f, deepest)) = pair_contact(a, b, laws, shapes, None, Some(hint)) else {
                     slot.touching = false;
                     return (0, Deepest::NONE);
                 };
@@ -171,5 +185,14 @@ impl<R: Real> PairBuffer<R> {
             scratch,
         );
         sum
+    }
+}
+
+impl<R: Real> crate::CpuBackend<R> {
+    /// Listed pairs that hold last step's separating axis (pair-once mode;
+    /// 0 otherwise): how the tests see that the hints are in use.
+    #[doc(hidden)]
+    pub fn separating_axes_held(&self) -> usize {
+        self.pairs.as_ref().map_or(0, PairBuffer::hinted)
     }
 }

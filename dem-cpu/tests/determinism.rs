@@ -377,3 +377,46 @@ fn a_pile_of_spheres_and_dodecahedra_gives_the_same_bits_for_any_threads_and_eit
         }
     }
 }
+
+#[test]
+fn pair_once_with_separating_axis_hints_gives_the_bits_of_the_gather() {
+    // 120 dodecahedra poured onto the mesh floor. The pair-once pass keeps
+    // each pair's separating axis from the last step and tries it first; the
+    // gather runs the full test every time. The same bits, while the hints are
+    // in use (held by many pairs as the pile forms).
+    let mut s = pile(TangentialModel::StickSlip);
+    s.particles = vec![ParticleSource::Random {
+        count: 120,
+        shape: Shape::Platonic {
+            solid: dem_core::scene::PlatonicSolid::Dodecahedron,
+            size: dem_core::scene::PolyhedronSize::Circumradius(R),
+        },
+        material: "bead".into(),
+        region: Region {
+            min: [0.0, 0.0, 0.0],
+            max: [0.06, 0.06, 0.04],
+        },
+        seed: 12,
+    }];
+    let model = s.model();
+    let backend = |pairs_once: bool| {
+        let options = CpuOptions {
+            threads: 1,
+            pairs_once: Some(pairs_once),
+            ..Default::default()
+        };
+        CpuBackend::<f64>::new(&model, options).unwrap()
+    };
+    let (mut hinted, mut full) = (backend(true), backend(false));
+    let mut held = 0;
+    for _ in 0..8 {
+        hinted.step(1_000).unwrap();
+        full.step(1_000).unwrap();
+        held = held.max(hinted.separating_axes_held());
+        assert_eq!(hinted.query(Fields::ALL), full.query(Fields::ALL));
+    }
+    assert_eq!(full.separating_axes_held(), 0, "the gather keeps none");
+    assert!(held > 100, "pairs holding an axis: {held}");
+    let contacts = hinted.query(Fields::ALL).summary.contacts;
+    assert!(contacts > 50, "in contact: {contacts}");
+}

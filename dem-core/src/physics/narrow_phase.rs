@@ -11,7 +11,7 @@ use crate::physics::polyhedron_contact::exact::{
     exact_polyhedron_polyhedron, exact_polyhedron_sphere, exact_polyhedron_wall, ExactShape,
 };
 use crate::physics::polyhedron_contact::{
-    polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Manifold, Pose,
+    polyhedron_polyhedron_hinted, polyhedron_sphere, polyhedron_wall, Manifold, Pose, SatHint,
 };
 use crate::real::{vec_of, vec_to_f64, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -51,6 +51,20 @@ pub fn contact<R: Real>(
     b: Solid<R>,
     at_b: Placed<R>,
 ) -> Option<Manifold<R>> {
+    contact_hinted(a, at_a, b, at_b, &mut SatHint::None)
+}
+
+/// [`contact`] for a caller that keeps each pair's [`SatHint`] from one step
+/// to the next: two polyhedra under the separating-axis rule read it and
+/// leave this step's (`polyhedron_polyhedron_hinted`); every other pair
+/// leaves it alone. The contact is bitwise that of [`contact`].
+pub fn contact_hinted<R: Real>(
+    a: Solid<R>,
+    at_a: Placed<R>,
+    b: Solid<R>,
+    at_b: Placed<R>,
+    hint: &mut SatHint,
+) -> Option<Manifold<R>> {
     if let (Solid::Sphere { radius: ra }, Solid::Sphere { radius: rb }) = (a, b) {
         return sphere_sphere(at_a.0, ra, at_b.0, rb).map(|g| point_manifold(&g));
     }
@@ -72,7 +86,12 @@ pub fn contact<R: Real>(
             (Some(ea), Some(eb)) => {
                 exact_polyhedron_polyhedron(ea, &pose64(at_a), eb, &pose64(at_b)).map(cast_manifold)
             }
-            _ => polyhedron_polyhedron(ga, &pose(at_a), gb, &pose(at_b)),
+            _ => {
+                let (m, next) =
+                    polyhedron_polyhedron_hinted(ga, &pose(at_a), gb, &pose(at_b), *hint);
+                *hint = next;
+                m
+            }
         },
         (Solid::Polyhedron { geometry, exact }, Solid::Sphere { radius }) => {
             polyhedron_sphere_by(geometry, exact, at_a, at_b.0, radius)

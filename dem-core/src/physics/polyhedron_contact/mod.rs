@@ -451,7 +451,7 @@ fn may_cross(outside: &[u32; MAX_VERTICES], e: &Edge) -> bool {
 }
 
 /// The SAT over the faces of `p` against the vertices of `q`: the least
-/// depth and its face, or `None` at the first separating face. `p_to_q` maps
+/// depth and its face, or `Err(face)` at the first separating face. `p_to_q` maps
 /// p's frame to q's (p's normals are rotated, q's vertices used as they are).
 /// Sets in `q_outside` the bits of the faces each vertex of q is outside of.
 fn query_faces<R: Real>(
@@ -460,7 +460,7 @@ fn query_faces<R: Real>(
     p_to_q: &RigidMap<R>,
     tol: R,
     q_outside: &mut [u32; MAX_VERTICES],
-) -> Option<FaceAxis<R>> {
+) -> Result<FaceAxis<R>, usize> {
     // With c q's centroid (in p's frame), a face's depth is at least
     // h = offset - n.c (some vertex of q lies at or below c), found without
     // visiting q's vertices. A face with h above the least depth found so
@@ -500,13 +500,13 @@ fn query_faces<R: Real>(
         let offset = face.offset + n.dot(&p_to_q.shift);
         let depth = -lowest_height(&q.vertices, &n, offset, tol, face_bit(f), q_outside);
         if depth <= R::zero() {
-            return None;
+            return Err(f);
         }
         if depth < best.depth {
             best = FaceAxis { depth, face: f };
         }
     }
-    Some(best)
+    Ok(best)
 }
 
 /// The least height of `vertices` above the plane `n.x = offset`, setting
@@ -600,14 +600,15 @@ fn edge_axis<R: Real>(da: &Vector3<R>, db: &Vector3<R>) -> Option<Vector3<R>> {
 }
 
 /// The SAT over the edge pairs that pass the pruning: the least deep axis
-/// (depth `huge` if none), or `None` at the first separating one.
+/// (depth `huge` if none), or `Err((edge of a, edge of b))` at the first
+/// separating one.
 fn query_edges<R: Real>(
     a: &ConvexPolyhedron<R>,
     b: &ConvexPolyhedron<R>,
     b_to_a: &RigidMap<R>,
     a_outside: &[u32; MAX_VERTICES],
     b_outside: &[u32; MAX_VERTICES],
-) -> Option<EdgeAxis<R>> {
+) -> Result<EdgeAxis<R>, (usize, usize)> {
     // b's candidate edges, listed once.
     let mut b_edges = [0u8; MAX_EDGES];
     let mut b_count = 0;
@@ -643,7 +644,7 @@ fn query_edges<R: Real>(
                 continue;
             };
             if depth <= R::zero() {
-                return None;
+                return Err((ia, ib));
             }
             if depth < best.depth {
                 best = EdgeAxis {
@@ -655,7 +656,7 @@ fn query_edges<R: Real>(
             }
         }
     }
-    Some(best)
+    Ok(best)
 }
 
 /// Along the axis of the edge a: p0 + s da and the edge b: q0 + t db, turned
@@ -838,17 +839,74 @@ pub fn polyhedron_polyhedron<R: Real>(
     b: &ConvexPolyhedron<R>,
     pb: &Pose<R>,
 ) -> Option<Manifold<R>> {
+    polyhedron_polyhedron_hinted(a, pa, b, pb, SatHint::None).0
+}
+
+/// What one pair's separating-axis test found, for the caller to keep until
+/// the next step and pass back (BLAZE-DEM's cached separating axis): the axis
+/// that separated the pair, or `None` (touching, never tested, or shapes
+/// that cannot be indexed in a byte). Three bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SatHint {
+    #[default]
+    None,
+    /// Face `f` of a separated the bodies.
+    FaceA(u8),
+    /// Face `f` of b separated the bodies.
+    FaceB(u8),
+    /// The axis of edge `ea` of a and edge `eb` of b separated the bodies.
+    Edges(u8, u8),
+}
+
+impl SatHint {
+    fn face_a(f: usize) -> Self {
+        u8::try_from(f).map_or(SatHint::None, SatHint::FaceA)
+    }
+
+    fn face_b(f: usize) -> Self {
+        u8::try_from(f).map_or(SatHint::None, SatHint::FaceB)
+    }
+
+    fn edges((ea, eb): (usize, usize)) -> Self {
+        match (u8::try_from(ea), u8::try_from(eb)) {
+            (Ok(ea), Ok(eb)) => SatHint::Edges(ea, eb),
+            _ => SatHint::None,
+        }
+    }
+}
+
+/// [`polyhedron_polyhedron`] with the axis that separated the pair last
+/// step: if it still separates (and the full test is sure to visit it, see
+/// [`hint_separates`]) the pair is a miss for the cost of one projection;
+/// otherwise the full test runs. The result is bitwise that of the full
+/// test in every case; the returned hint is the one to pass next step.
+pub fn polyhedron_polyhedron_hinted<R: Real>(
+    a: &ConvexPolyhedron<R>,
+    pa: &Pose<R>,
+    b: &ConvexPolyhedron<R>,
+    pb: &Pose<R>,
+    hint: SatHint,
+) -> (Option<Manifold<R>>, SatHint) {
     let b_to_a = RigidMap::between(pa, pb);
     let reach = a.bounding_radius + b.bounding_radius;
     if b_to_a.shift.norm_squared() >= reach * reach {
-        return None;
+        return (None, hint);
     }
     let tol = R::of(TIE_TOLERANCE) * reach;
     let a_to_b = b_to_a.inverse();
+    if hint_separates(a, b, &b_to_a, &a_to_b, tol, hint) {
+        return (None, hint);
+    }
     let mut a_outside = [0u32; MAX_VERTICES];
     let mut b_outside = [0u32; MAX_VERTICES];
-    let face_a = query_faces(a, b, &a_to_b, tol, &mut b_outside)?;
-    let face_b = query_faces(b, a, &b_to_a, tol, &mut a_outside)?;
+    let face_a = match query_faces(a, b, &a_to_b, tol, &mut b_outside) {
+        Ok(axis) => axis,
+        Err(f) => return (None, SatHint::face_a(f)),
+    };
+    let face_b = match query_faces(b, a, &b_to_a, tol, &mut a_outside) {
+        Ok(axis) => axis,
+        Err(f) => return (None, SatHint::face_b(f)),
+    };
     let pair = Pair {
         a,
         b,
@@ -856,16 +914,141 @@ pub fn polyhedron_polyhedron<R: Real>(
         a_to_b,
         tol,
     };
-    let edge = query_edges(a, b, &b_to_a, &a_outside, &b_outside)?;
+    let edge = match query_edges(a, b, &b_to_a, &a_outside, &b_outside) {
+        Ok(axis) => axis,
+        Err(edges) => return (None, SatHint::edges(edges)),
+    };
     if let Some((sum, normal)) = pair.contact(&face_a, &face_b, &edge, true) {
-        return Some(sum.into_world(&normal, pa));
+        return (Some(sum.into_world(&normal, pa)), SatHint::None);
     }
     // No witness: the pruning of edges may have hidden a separating axis
     // (it can only hide separating ones). Redo the edge axes without it.
     let keep_all = [0u32; MAX_VERTICES];
-    let edge = query_edges(a, b, &b_to_a, &keep_all, &keep_all)?;
-    let (sum, normal) = pair.contact(&face_a, &face_b, &edge, false)?;
-    Some(sum.into_world(&normal, pa))
+    let edge = match query_edges(a, b, &b_to_a, &keep_all, &keep_all) {
+        Ok(axis) => axis,
+        Err(edges) => return (None, SatHint::edges(edges)),
+    };
+    match pair.contact(&face_a, &face_b, &edge, false) {
+        Some((sum, normal)) => (Some(sum.into_world(&normal, pa)), SatHint::None),
+        None => (None, SatHint::None),
+    }
+}
+
+/// Whether last step's separating axis `hint` still separates the pair in
+/// a way the full test is certain to find, so that it would return no
+/// contact too (bitwise: the same expressions on the same numbers decide).
+/// - A face: the face query visits every face whose depth bound
+///   `h = offset - n.c` is below `best + tol`, and `best > 0`, so a face
+///   with `h < tol` is visited; it then separates there, or an earlier
+///   axis does. A face with `h >= tol` is not trusted (it cannot separate
+///   in exact arithmetic: depth >= h).
+/// - An edge pair: the first edge search visits a pair whose Gauss arcs
+///   cross unless an outside bit prunes one of its edges. The bits are set
+///   by the face queries for visited faces among the first 32 only, so if
+///   neither edge has both ends more than `tol` above any such face plane
+///   of the other body, the pair is visited. A pruned pair is not trusted:
+///   the full test may then accept a contact with a witness within `tol`.
+fn hint_separates<R: Real>(
+    a: &ConvexPolyhedron<R>,
+    b: &ConvexPolyhedron<R>,
+    b_to_a: &RigidMap<R>,
+    a_to_b: &RigidMap<R>,
+    tol: R,
+    hint: SatHint,
+) -> bool {
+    match hint {
+        SatHint::None => false,
+        SatHint::FaceA(f) => face_separates(a, b, a_to_b, tol, f as usize),
+        SatHint::FaceB(f) => face_separates(b, a, b_to_a, tol, f as usize),
+        SatHint::Edges(ea, eb) => edges_separate(a, b, b_to_a, a_to_b, tol, ea, eb),
+    }
+}
+
+/// Whether face `f` of `p` separates `q` and `query_faces(p, q, p_to_q)`
+/// would visit it: the same expressions as there.
+fn face_separates<R: Real>(
+    p: &ConvexPolyhedron<R>,
+    q: &ConvexPolyhedron<R>,
+    p_to_q: &RigidMap<R>,
+    tol: R,
+    f: usize,
+) -> bool {
+    let Some(face) = p.faces.get(f) else {
+        return false;
+    };
+    let c = -p_to_q.rot.tr_mul(&p_to_q.shift);
+    if !(face.offset - face.normal.dot(&c) < tol) {
+        return false;
+    }
+    let n = p_to_q.vector(&face.normal);
+    let offset = face.offset + n.dot(&p_to_q.shift);
+    // depth = -lowest <= 0; the minimum is exact, so its order does not matter.
+    let (mut low_even, mut low_odd) = (huge::<R>(), huge::<R>());
+    let mut pairs = q.vertices.chunks_exact(2);
+    for v in &mut pairs {
+        low_even = min_of(low_even, n.dot(&v[0]) - offset);
+        low_odd = min_of(low_odd, n.dot(&v[1]) - offset);
+    }
+    if let [v] = pairs.remainder() {
+        low_even = min_of(low_even, n.dot(v) - offset);
+    }
+    -min_of(low_even, low_odd) <= R::zero()
+}
+
+/// Whether the axis of edge `ea` of a and `eb` of b separates the bodies and
+/// the first edge search of `query_edges` would visit the pair: the same
+/// Gauss test and depth as there, and no outside bit on either edge.
+fn edges_separate<R: Real>(
+    a: &ConvexPolyhedron<R>,
+    b: &ConvexPolyhedron<R>,
+    b_to_a: &RigidMap<R>,
+    a_to_b: &RigidMap<R>,
+    tol: R,
+    ea: u8,
+    eb: u8,
+) -> bool {
+    let (Some(edge_a), Some(edge_b)) = (a.edges.get(ea as usize), b.edges.get(eb as usize)) else {
+        return false;
+    };
+    let u1 = b_to_a.rot.tr_mul(&a.faces[edge_a.faces[0] as usize].normal);
+    let u2 = b_to_a.rot.tr_mul(&a.faces[edge_a.faces[1] as usize].normal);
+    let u2xu1 = u2.cross(&u1);
+    let v1 = -b.faces[edge_b.faces[0] as usize].normal;
+    let v2 = -b.faces[edge_b.faces[1] as usize].normal;
+    if !arcs_cross(&u1, &u2, &u2xu1, &v1, &v2) {
+        return false;
+    }
+    let p0 = a.vertices[edge_a.a as usize];
+    let da = a.vertices[edge_a.b as usize] - p0;
+    let q0 = b_to_a.point(&b.vertices[edge_b.a as usize]);
+    let db = b_to_a.point(&b.vertices[edge_b.b as usize]) - q0;
+    let Some((depth, _)) = edge_pair_depth(&p0, &da, &q0, &db) else {
+        return false;
+    };
+    depth <= R::zero()
+        && !may_be_pruned(a, edge_a, b, b_to_a, tol)
+        && !may_be_pruned(b, edge_b, a, a_to_b, tol)
+}
+
+/// Whether both ends of edge `e` of `q` lie more than `tol` above one face
+/// plane of `p` that sets outside bits (the first 32): the test of
+/// `query_faces(p, q, p_to_q)` and `lowest_height`, face by face.
+fn may_be_pruned<R: Real>(
+    q: &ConvexPolyhedron<R>,
+    e: &Edge,
+    p: &ConvexPolyhedron<R>,
+    p_to_q: &RigidMap<R>,
+    tol: R,
+) -> bool {
+    let (x, y) = (q.vertices[e.a as usize], q.vertices[e.b as usize]);
+    for face in p.faces.iter().take(32) {
+        let n = p_to_q.vector(&face.normal);
+        let offset = face.offset + n.dot(&p_to_q.shift);
+        if n.dot(&x) - offset > tol && n.dot(&y) - offset > tol {
+            return true;
+        }
+    }
+    false
 }
 
 /// Two polyhedra in a's frame, for choosing the axis and building the contact.
@@ -1261,3 +1444,6 @@ fn deepest_corner<R: Real>(corners: &[Vector3<R>], n: &Vector3<R>, depth: R) -> 
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod hint_tests;
