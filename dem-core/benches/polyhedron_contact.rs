@@ -1,7 +1,8 @@
 //! ns per call of the fast polyhedron contact (f64 and f32) against the
 //! exact parry reference, for dodecahedra touching face to face and in
 //! random poses, a near miss, a far pair, a dodecahedron on a plane and a
-//! dodecahedron against a sphere.
+//! dodecahedron against a sphere; for the pairs, also with the hint the pair's
+//! own test left (the separating axis of a miss).
 //!
 //! `cargo bench -p dem-core --bench polyhedron_contact -- --warm-up-time 1 --measurement-time 3`
 
@@ -13,7 +14,8 @@ use dem_core::physics::polyhedron_contact::exact::{
     ExactShape,
 };
 use dem_core::physics::polyhedron_contact::{
-    polyhedron_polyhedron, polyhedron_sphere, polyhedron_wall, Pose,
+    polyhedron_polyhedron, polyhedron_polyhedron_hinted, polyhedron_sphere, polyhedron_wall, Pose,
+    SatHint,
 };
 use dem_core::rng::SplitMix64;
 use nalgebra::{UnitQuaternion, Vector3};
@@ -92,6 +94,26 @@ fn bench_pairs(
             i = (i + 1) % pairs.len();
             let (pa, pb) = &pairs[i];
             black_box(polyhedron_polyhedron(d, black_box(pa), d, black_box(pb)))
+        })
+    });
+    // With the hint each pair's own full test left (what the pair-once pass
+    // carries from the last step): a separating axis for a miss, none for
+    // a touching pair.
+    let hints: Vec<SatHint> = pairs
+        .iter()
+        .map(|(pa, pb)| polyhedron_polyhedron_hinted(d, pa, d, pb, SatHint::None).1)
+        .collect();
+    group.bench_function("fast f64 hinted", |bench| {
+        bench.iter(|| {
+            i = (i + 1) % pairs.len();
+            let (pa, pb) = &pairs[i];
+            black_box(polyhedron_polyhedron_hinted(
+                d,
+                black_box(pa),
+                d,
+                black_box(pb),
+                black_box(hints[i]),
+            ))
         })
     });
     group.bench_function("fast f32", |bench| {

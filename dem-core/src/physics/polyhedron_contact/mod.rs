@@ -977,7 +977,9 @@ fn face_separates<R: Real>(
         return false;
     };
     let c = -p_to_q.rot.tr_mul(&p_to_q.shift);
-    if !(face.offset - face.normal.dot(&c) < tol) {
+    // (Written so that a NaN bound is not trusted either.)
+    let visited = face.offset - face.normal.dot(&c) < tol;
+    if !visited {
         return false;
     }
     let n = p_to_q.vector(&face.normal);
