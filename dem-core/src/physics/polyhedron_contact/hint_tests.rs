@@ -173,17 +173,39 @@ fn trajectory(
         .collect()
 }
 
+fn cast(p: &Pose<f64>) -> Pose<f32> {
+    Pose {
+        position: p.position.cast(),
+        rotation: p.rotation.cast(),
+    }
+}
+
 #[test]
 fn a_hint_carried_along_a_trajectory_gives_the_full_bits_and_skips_most_misses() {
     let mut rng = SplitMix64::new(5);
     for s in SOLIDS {
         let (a, b) = (solid(s), solid(s));
+        // The f32 path (the CPU backend in f32, the shader's twin) carries its own.
+        let (a32, b32): (ConvexPolyhedron<f32>, ConvexPolyhedron<f32>) = (a.cast(), b.cast());
         // Misses inside the bounding spheres, and those a hint settled, by kind.
         let (mut misses, mut touching) = (0usize, 0usize);
         let mut settled = [0usize; 3];
+        let mut hinted32 = 0usize;
         for _ in 0..24 {
-            let mut hint = SatHint::None;
+            let (mut hint, mut hint32) = (SatHint::None, SatHint::None);
             for (pa, pb) in trajectory(&a, &mut rng, 500) {
+                let (pa32, pb32) = (cast(&pa), cast(&pb));
+                let full32 = polyhedron_polyhedron(&a32, &pa32, &b32, &pb32);
+                let (got32, next32) =
+                    polyhedron_polyhedron_hinted(&a32, &pa32, &b32, &pb32, hint32);
+                // Debug prints each float so that it reads back to the same bits.
+                assert_eq!(
+                    format!("{got32:?}"),
+                    format!("{full32:?}"),
+                    "{s:?} f32 hint {hint32:?}"
+                );
+                hinted32 += (next32 != SatHint::None) as usize;
+                hint32 = next32;
                 let full = polyhedron_polyhedron(&a, &pa, &b, &pb);
                 let b_to_a = RigidMap::between(&pa, &pb);
                 let reach = a.bounding_radius + b.bounding_radius;
@@ -204,6 +226,10 @@ fn a_hint_carried_along_a_trajectory_gives_the_full_bits_and_skips_most_misses()
                 hint = next;
             }
         }
+        assert!(
+            hinted32 > misses / 2,
+            "{s:?}: f32 steps with a hint {hinted32}"
+        );
         let total: usize = settled.iter().sum();
         println!("{s:?}: {touching} touching, {misses} misses, settled by a hint {settled:?}");
         assert!(touching > 500, "{s:?}: touching steps {touching}");
