@@ -160,15 +160,17 @@ mod tests {
     fn raise_matches_max<R: dem_core::real::Real>() {
         let mut seed = 12345u64;
         let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut raised, mut exact) = (Deepest::NONE, Deepest::NONE);
         for k in 0..20_000u32 {
             let r_min = R::of(0.003 + 0.002 * next());
             // Overlaps clustered on a few values so that ratios tie and nearly tie.
-            let overlap = R::of((1e-5 * (1.0 + (k % 7) as f64)).min(next() * 1e-4)) * r_min
-                / R::of(0.004);
+            let overlap =
+                R::of((1e-5 * (1.0 + (k % 7) as f64)).min(next() * 1e-4)) * r_min / R::of(0.004);
             let id = 1000 - (k % 1000);
             raised.raise(overlap, r_min, id, Some(id + 1), 0);
             exact = exact.max(Deepest {

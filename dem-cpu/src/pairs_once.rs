@@ -4,7 +4,7 @@
 //! gather does, taking each pair's result from the buffer. The sums are the
 //! same numbers in the same order, so the results are bitwise those of the
 //! gather (tested) and still independent of the thread count. It trades
-//! 80 bytes per listed pair and 4 per row entry (about 740 B of state per
+//! 83 bytes per listed pair and 4 per row entry (about 740 B of state per
 //! sphere in a settled bed, against 244) for evaluating each contact once
 //! instead of twice (1.5 times faster for spheres: docs/BENCHMARKS.md).
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
@@ -16,6 +16,7 @@ use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
 use crate::walls::Walls;
+use dem_core::physics::polyhedron_contact::SatHint;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -51,6 +52,9 @@ pub struct PairBuffer<R: Real> {
     /// result without searching.
     row_slots: Vec<u32>,
     results: Vec<PairResult<R>>,
+    /// Each slot's separating axis from the last step (polyhedra; reset at a
+    /// rebuild, which costs one full test per pair: rebuilds are rare).
+    hints: Vec<SatHint>,
 }
 
 /// Marks a row entry whose pair is owned by the partner.
@@ -62,6 +66,7 @@ impl<R: Real> Default for PairBuffer<R> {
             pairs: Vec::new(),
             row_slots: Vec::new(),
             results: Vec::new(),
+            hints: Vec::new(),
         }
     }
 }
@@ -72,6 +77,12 @@ impl<R: Real> PairBuffer<R> {
         std::mem::size_of::<(u32, u32)>() * self.pairs.capacity()
             + 4 * self.row_slots.capacity()
             + std::mem::size_of::<PairResult<R>>() * self.results.capacity()
+            + std::mem::size_of::<SatHint>() * self.hints.capacity()
+    }
+
+    /// Slots holding a separating axis from the last step (for the tests).
+    pub fn hinted(&self) -> usize {
+        self.hints.iter().filter(|h| **h != SatHint::None).count()
     }
 
     /// Lays out the slots after a list rebuild.
@@ -113,6 +124,8 @@ impl<R: Real> PairBuffer<R> {
             })
             .collect();
         self.results.resize(self.pairs.len(), PairResult::default());
+        self.hints.clear();
+        self.hints.resize(self.pairs.len(), SatHint::None);
     }
 
     /// Pass 1: every pair once. Returns the pair contacts and the deepest overlap.
@@ -124,12 +137,14 @@ impl<R: Real> PairBuffer<R> {
     ) -> (usize, Deepest) {
         self.results
             .par_iter_mut()
+            .zip(self.hints.par_iter_mut())
             .zip(self.pairs.par_iter())
             .fold(
                 || (0, Deepest::NONE),
-                |(contacts, mut deepest), (slot, &(i, j))| {
+                |(contacts, mut deepest), ((slot, hint), &(i, j))| {
                     let (a, b) = (&particles[i as usize], &particles[j as usize]);
-                    let Some((f, overlap)) = pair_contact(a, b, laws, shapes, None) else {
+                    let Some((f, overlap)) = pair_contact(a, b, laws, shapes, None, Some(hint))
+                    else {
                         slot.touching = false;
                         return (contacts, deepest);
                     };
@@ -194,5 +209,14 @@ impl<R: Real> PairBuffer<R> {
             scratch,
         );
         sum
+    }
+}
+
+impl<R: Real> crate::CpuBackend<R> {
+    /// Listed pairs that hold last step's separating axis (pair-once mode;
+    /// 0 otherwise): how the tests see that the hints are in use.
+    #[doc(hidden)]
+    pub fn separating_axes_held(&self) -> usize {
+        self.pairs.as_ref().map_or(0, PairBuffer::hinted)
     }
 }
