@@ -541,3 +541,79 @@ fn a_restored_particle_too_fast_trips_the_speed_guard_on_both() {
     assert!(eg.problem.starts_with("particle 0 moves at"), "{eg}");
     assert_eq!(eg.fix, ec.fix);
 }
+
+/// `n` points on a sphere of radius `radius` about the origin (a Fibonacci
+/// lattice: evenly spread, none twice).
+fn around(n: usize, radius: f64) -> Vec<[f64; 3]> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|k| {
+            let z = 1.0 - (2.0 * k as f64 + 1.0) / n as f64;
+            let s = (1.0 - z * z).sqrt();
+            let phi = golden * k as f64;
+            [radius * s * phi.cos(), radius * s * phi.sin(), radius * z]
+        })
+        .collect()
+}
+
+#[test]
+fn a_particle_with_more_partners_than_one_batch_gathers_them_all() {
+    // The force gather collects the partners within reach in batches of 16
+    // (forces.wgsl, GATHER_BATCH) before evaluating them: 40 beads of radius
+    // 2 mm pressed 0.1 mm into a large bead (two batches and a half), and 24
+    // of 1.5 mm into a dodecahedron (all within its bounding sphere, only some
+    // touching). The
+    // contact counts must be the CPU's exactly (a dropped or doubled partner
+    // changes them), the forces agree to f32 rounding: each contact force is
+    // K_n 1e-4 m ~ 32 N, rounded like its overlap, eps |x| / 1e-4 m with
+    // |x| ~ 0.03 m (4e-5 relative, 1.3e-3 N), at most n of them on the
+    // centre, against the weight of particle 0 (a bead, 5.3e-4 N for 2 mm):
+    // about n x 2.5 m g. A missing contact is 32 N, 6e4 m g.
+    for (centre, reach, n, r) in [
+        ("Sphere(radius: 0.02)", 0.02, 40, 0.002),
+        (DODECAHEDRON, 0.00495, 24, 0.0015),
+    ] {
+        let press = 1e-4;
+        let beads: Vec<String> = around(n, reach + r + 1e-4)
+            .iter()
+            .map(|p| {
+                format!(
+                    r#"Particle(shape: Sphere(radius: {r}), material: "bead", position: ({}, {}, {}))"#,
+                    p[0], p[1], p[2]
+                )
+            })
+            .collect();
+        let scene = format!(
+            r#"Scene(name: "crowd", gravity: (0, 0, 0), time_step: 1e-6, end_time: 1, {BEADS}
+            particles: [{}, Particle(shape: {centre}, material: "bead", position: (0, 0, 0))])"#,
+            beads.join(", ")
+        );
+        let Some((model, mut g, mut c)) = both(&scene) else {
+            return;
+        };
+        let mut state = c.query(Fields::MOTION);
+        let inward = around(n, reach + r - press);
+        for (k, &id) in state.ids.iter().enumerate() {
+            if (id as usize) < n {
+                state.positions[k] = inward[id as usize];
+            }
+        }
+        let (df, dt) = force_errors(&model, &state, &mut g, &mut c);
+        let contacts = c.query(Fields::NONE).summary.contacts;
+        let bound = n as f64 * 1.3e-3 / (model.particles[0].mass * 9.81);
+        eprintln!(
+            "{centre}: {contacts} contacts, forces {df:e} m g, torques {dt:e} (bound {bound:e})"
+        );
+        // Every bead touches the large bead; on the dodecahedron only those
+        // near its vertices do (its faces are 1 mm inside the bounding sphere).
+        if reach > 0.01 {
+            assert_eq!(contacts, n, "{centre}: {contacts} contacts");
+        } else {
+            assert!(contacts > 0, "{centre}: no contact");
+        }
+        assert!(
+            df < bound && dt < bound,
+            "{centre}: forces differ by {df:e} m g, torques by {dt:e} m g r"
+        );
+    }
+}

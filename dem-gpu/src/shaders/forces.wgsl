@@ -16,6 +16,9 @@ struct Sum {
     springs: u32,
 }
 
+// Partners collected by the cell scan before their contacts are evaluated.
+const GATHER_BATCH: u32 = 16u;
+
 fn deeper(sum: ptr<function, Sum>, ratio: f32, partner: u32) {
     if (ratio > (*sum).ratio) {
         (*sum).ratio = ratio;
@@ -150,21 +153,57 @@ fn forces_gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     }
     let me = particles[i];
     var sum = Sum(params.gravity * me.vel_mass.w, vec3<f32>(0.0), 0u, 0.0, NONE, 0u);
+    // Two phases, in batches: a cheap scan of the 27 cells collects the
+    // partners whose bounding spheres overlap this particle's, then one call
+    // site evaluates them in the scan's order (the sums' order, so the bits,
+    // are those of evaluating every neighbour in turn). On a device that runs
+    // every branch under a lane mask (lavapipe: an `if` is not a jump, a loop
+    // body runs at least once), the contact functions then run once per
+    // batch, not once per neighbour; on a GPU the lanes of a warp stay
+    // together through them (docs/BENCHMARKS.md, "The GPU backend").
     let c = cell_of_pos(me.pos_radius.xyz);
-    for (var dz = -1; dz <= 1; dz++) {
-        for (var dy = -1; dy <= 1; dy++) {
-            for (var dx = -1; dx <= 1; dx++) {
-                let cc = c + vec3<i32>(dx, dy, dz);
-                let b = bucket(cc);
-                let e = cell_start[b + 1u];
-                for (var k = cell_start[b]; k < e; k++) {
-                    let j = sorted[k];
-                    if (j == i || any(cell_of_pos(particles[j].pos_radius.xyz) != cc)) {
-                        continue;
-                    }
-                    add_pair(i, me, mi, j, &sum);
+    var batch: array<u32, GATHER_BATCH>;
+    // The scan's place: the next of the 27 cells (dz, dy, dx from -1 to 1,
+    // dx fastest), and the current cell's remaining range in `sorted`.
+    var cell = 0u;
+    var cc = c;
+    var k = 0u;
+    var end = 0u;
+    loop {
+        var n_batch = 0u;
+        while (n_batch < GATHER_BATCH) {
+            if (k == end) {
+                if (cell == 27u) {
+                    break;
                 }
+                cc = c + vec3<i32>(i32(cell % 3u) - 1, i32(cell / 3u % 3u) - 1, i32(cell / 9u) - 1);
+                let b = bucket(cc);
+                k = cell_start[b];
+                end = cell_start[b + 1u];
+                cell += 1u;
+                continue;
             }
+            let j = sorted[k];
+            k += 1u;
+            let other = particles[j].pos_radius;
+            if (j == i || any(cell_of_pos(other.xyz) != cc)) {
+                continue;
+            }
+            // The test every contact function starts with (the bounding
+            // spheres apart: no contact), in the same arithmetic (written
+            // as its negation so that a NaN passes on, as it did).
+            let d = me.pos_radius.xyz - other.xyz;
+            let reach = me.pos_radius.w + other.w;
+            if (!(dot(d, d) >= reach * reach)) {
+                batch[n_batch] = j;
+                n_batch += 1u;
+            }
+        }
+        for (var m = 0u; m < n_batch; m++) {
+            add_pair(i, me, mi, batch[m], &sum);
+        }
+        if (k == end && cell == 27u) {
+            break;
         }
     }
     if (mi.shape == SPHERE) {

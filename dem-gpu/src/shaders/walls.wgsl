@@ -123,61 +123,77 @@ fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
 }
 
 // A polyhedron's wall contacts: pieces on coplanar elements (same normal)
-// merge into one contact (dem-cpu's walls stage, add_polyhedron_walls).
+// merge into one contact (dem-cpu's walls stage, add_polyhedron_walls). As
+// in the particle gather (forces.wgsl), a cheap scan first collects the
+// elements within the bounding sphere (the CPU's wall lists do this test),
+// then one call site per contact function evaluates them in order: their
+// local arrays and straight-line code then run once per batch, not once per
+// wall element, on a device that runs untaken branches under a mask.
 fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
     var merged: array<Manifold, 8>;
     var first: array<u32, 8>;
     var count = 0u;
     var poly: Polygon;
+    var batch: array<u32, GATHER_BATCH>;
     let parallel = 1.0 - 1e-6;
-    for (var e = 0u; e < params.n_walls; e++) {
-        if (!wall_present(e)) {
-            continue;
+    let pos = me.pos_radius.xyz;
+    // A hair beyond the bounding radius: a vertex at it may touch after rounding.
+    let r = me.pos_radius.w * (1.0 + 1e-5);
+    var e = 0u;
+    var full = false;
+    loop {
+        var n_batch = 0u;
+        while (n_batch < GATHER_BATCH && e < params.n_walls) {
+            let w = walls[e];
+            var near = wall_present(e);
+            if (w.kind == 0u) {
+                near = near && !(dot(pos - w.point, w.normal) >= r);
+            } else {
+                let n = load_polygon(e, &poly);
+                let q = closest_point_on_polygon(pos, &poly, n, w.normal).point;
+                near = near && !(dot(pos - q, pos - q) >= r * r);
+            }
+            if (near) {
+                batch[n_batch] = e;
+                n_batch += 1u;
+            }
+            e += 1u;
         }
-        let w = walls[e];
-        // The bounding sphere first (the CPU's wall lists do this): the contact
-        // functions are large, and their local arrays cost even when they miss.
-        let pos = me.pos_radius.xyz;
-        // A hair beyond the bounding radius: a vertex at it may touch after rounding.
-        let r = me.pos_radius.w * (1.0 + 1e-5);
-        var n = 0u;
-        if (w.kind == 0u) {
-            if (dot(pos - w.point, w.normal) >= r) {
+        for (var b = 0u; b < n_batch; b++) {
+            let el = batch[b];
+            let w = walls[el];
+            var m: Manifold;
+            if (w.kind == 0u) {
+                m = polyhedron_plane(mi.shape, pos, me.orient, w.point, w.normal);
+            } else {
+                let n = load_polygon(el, &poly);
+                m = polyhedron_polygon(mi.shape, pos, me.orient, &poly, n, w.normal);
+            }
+            if (!m.hit) {
                 continue;
             }
-        } else {
-            n = load_polygon(e, &poly);
-            let q = closest_point_on_polygon(pos, &poly, n, w.normal).point;
-            if (dot(pos - q, pos - q) >= r * r) {
-                continue;
+            var found = false;
+            for (var k = 0u; k < count; k++) {
+                if (dot(merged[k].normal, m.normal) > parallel) {
+                    merged[k] = manifold_merge(merged[k], m);
+                    found = true;
+                    break;
+                }
+            }
+            if (!found) {
+                if (count == MAX_WALL_TOUCHES) {
+                    atomicMin(&status.capacity_id, mi.id);
+                    fail(8u);
+                    full = true;
+                    break;
+                }
+                merged[count] = m;
+                first[count] = el;
+                count += 1u;
             }
         }
-        var m: Manifold;
-        if (w.kind == 0u) {
-            m = polyhedron_plane(mi.shape, pos, me.orient, w.point, w.normal);
-        } else {
-            m = polyhedron_polygon(mi.shape, pos, me.orient, &poly, n, w.normal);
-        }
-        if (!m.hit) {
-            continue;
-        }
-        var found = false;
-        for (var k = 0u; k < count; k++) {
-            if (dot(merged[k].normal, m.normal) > parallel) {
-                merged[k] = manifold_merge(merged[k], m);
-                found = true;
-                break;
-            }
-        }
-        if (!found) {
-            if (count == MAX_WALL_TOUCHES) {
-                atomicMin(&status.capacity_id, mi.id);
-                fail(8u);
-                break;
-            }
-            merged[count] = m;
-            first[count] = e;
-            count += 1u;
+        if (full || e >= params.n_walls) {
+            break;
         }
     }
     for (var k = 0u; k < count; k++) {
