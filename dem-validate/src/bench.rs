@@ -135,7 +135,7 @@ fn bench_gpu(args: &BenchArgs) -> Result<(), Failure> {
     };
     let settle_wall = t0.elapsed().as_secs_f64();
     // Warm-up: the first submissions compile pipelines and touch all memory.
-    sim.step(100).map_err(stop)?;
+    sim.step(args.warmup).map_err(stop)?;
     let t1 = Instant::now();
     sim.step(args.steps).map_err(stop)?;
     let wall = t1.elapsed().as_secs_f64();
