@@ -11,7 +11,10 @@ use dem_core::{Backend, Fields};
 /// 125 spheres on a lattice 3 diameters apart, listed in an order far from
 /// any space order (a stride through the lattice), each with its own velocity,
 /// no gravity: free flight, x(t) = x0 + v t, and no contact ever.
-fn scattered() -> (Setup, Vec<([f64; 3], [f64; 3])>) {
+/// A particle's start: position and velocity.
+type Start = ([f64; 3], [f64; 3]);
+
+fn scattered() -> (Setup, Vec<Start>) {
     let mut s = Setup::new(1e-5, material(0.5, 0.3));
     let mut start = Vec::new();
     for k in 0..125usize {
