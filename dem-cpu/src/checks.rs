@@ -158,13 +158,8 @@ mod tests {
     /// `raise` must pick exactly what `max` of every contact's ratio picks,
     /// ties (to the lower id) and near-ties included, in f64 and f32.
     fn raise_matches_max<R: dem_core::real::Real>() {
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = dem_core::rng::SplitMix64::new(12345);
+        let mut next = || rng.uniform();
         let (mut raised, mut exact) = (Deepest::NONE, Deepest::NONE);
         for k in 0..20_000u32 {
             let r_min = R::of(0.003 + 0.002 * next());
