@@ -2,7 +2,7 @@
 //! implements and every tool drives. Query types live here so that backends
 //! depend on dem-core and never on each other.
 
-use crate::error::{RunError, RunWarning, SceneError, StartError};
+use crate::error::{MachineError, RunError, RunWarning, SceneError, StartError};
 use crate::model::{Model, ParticleInit};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -48,7 +48,7 @@ impl Fields {
 }
 
 /// Scalars that every query returns.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Summary {
     /// Simulated time, s.
     pub time: f64,
@@ -88,7 +88,7 @@ pub struct State {
 }
 
 /// One particle taken out by a sink.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Discharge {
     pub time: f64,
     pub id: u32,
@@ -100,11 +100,56 @@ pub struct Discharge {
 pub enum Start<'a> {
     /// The model's own initial particles, at t = 0.
     Scene(&'a Model),
-    /// A state saved by `query(Fields::MOTION)` of a run of the same model
+    /// The motion read by `query(Fields::MOTION)` of a run of the same model
     /// (which must still hold its particles: their sizes and materials come
-    /// from it). Tangential spring history is not part of a `State` and starts
-    /// at zero; the discharge log starts empty.
-    Saved(&'a Model, &'a State),
+    /// from it), on any backend. Tangential spring history is not part of a
+    /// `State` and starts at zero; the discharge log starts empty. To continue
+    /// a run exactly, use `Saved`.
+    Motion(&'a Model, &'a State),
+    /// A run saved by [`Backend::save`] of the same kind of backend, from a
+    /// backend built on the same model (without particles is enough): the run
+    /// continues to the same bits as if it had never stopped.
+    Saved(&'a Model, &'a Saved),
+}
+
+/// Everything a backend needs to continue a run to the same bits: motion,
+/// tangential springs, the discharge log, the guards' and checks' memory, in
+/// the backend's own layout and real type. `Backend::save` makes it; a
+/// checkpoint file (`checkpoint`) carries it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Saved {
+    /// Which backend and real type wrote it (`Backend::kind`); only the same
+    /// kind can continue it.
+    pub kind: String,
+    pub summary: Summary,
+    pub discharges: Vec<Discharge>,
+    pub warnings: Vec<RunWarning>,
+    /// The backend's own record of its state, encoded by the backend.
+    pub exact: Vec<u8>,
+}
+
+impl Saved {
+    /// The error for a saved run that `kind` cannot continue.
+    pub fn wrong_kind(&self, kind: &str) -> SceneError {
+        SceneError::new(
+            "saved run",
+            format!("was saved by the {} backend; this is {kind}", self.kind),
+            format!(
+                "resume it on the {} backend (a run continues to the same bits only where it ran), \
+                 or start this backend from its motion with Start::Motion",
+                self.kind
+            ),
+        )
+    }
+
+    /// The error for a record this backend cannot decode (a damaged one).
+    pub fn unreadable(&self, why: impl std::fmt::Display) -> SceneError {
+        SceneError::new(
+            "saved run",
+            format!("the {} backend's record cannot be read: {why}", self.kind),
+            "resume from an undamaged checkpoint (the one before it is kept)",
+        )
+    }
 }
 
 /// A simulation engine.
@@ -122,8 +167,14 @@ pub trait Backend {
     fn query(&self, fields: Fields) -> State;
     /// Every particle taken out by a sink so far, in order.
     fn discharges(&self) -> Vec<Discharge>;
-    /// Starts again from a scene or a saved state.
+    /// Starts again from a scene, a motion or a saved run.
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError>;
+    /// Which backend and real type this is, as `Saved::kind` records it:
+    /// "cpu-f64", "cpu-f32", "gpu-f32".
+    fn kind(&self) -> String;
+    /// The whole state of the run, for `reset(Start::Saved)` to continue it
+    /// to the same bits.
+    fn save(&self) -> Result<Saved, MachineError>;
     /// Seconds spent in each stage of the step so far, for profiling.
     fn stage_times(&self) -> StageTimes {
         StageTimes::default()

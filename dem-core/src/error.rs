@@ -174,7 +174,7 @@ impl RunError {
 }
 
 /// The run-time guards a scene can turn into warnings (`limits.on_breach: Warn`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Guard {
     /// A particle left the domain (`Guards::domain`).
     LeftDomain,
@@ -183,7 +183,7 @@ pub enum Guard {
 }
 
 /// A guard that tripped in a run told to go on: recorded once per kind.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunWarning {
     pub guard: Guard,
     pub time: f64,

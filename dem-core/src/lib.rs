@@ -16,6 +16,8 @@
 //!    query, reset), its query types, stage timings, and what is shared by
 //!    the backends' step loops (restarts, the energy scale).
 //!
+//! [`checkpoint`] writes a saved run ([`Backend::save`]) to a file that a
+//! kill cannot leave half-written, and reads it back checked whole.
 //! [`ending`] says when a run has nothing left to simulate before its end
 //! time. [`tolerance`] derives what rounding a state to f32 may change in its
 //! forces (the tolerances of `dem-validate compare`). SI units throughout: m,
@@ -25,6 +27,7 @@
 pub mod backend;
 #[doc(hidden)]
 pub mod bench_bed;
+pub mod checkpoint;
 pub mod ending;
 pub mod error;
 pub mod model;
@@ -35,7 +38,7 @@ pub mod scene;
 pub mod tolerance;
 pub mod verify;
 
-pub use backend::{Backend, Discharge, Fields, StageTimes, Start, State, Summary};
+pub use backend::{Backend, Discharge, Fields, Saved, StageTimes, Start, State, Summary};
 pub use error::{MachineError, Partner, RunError, SceneError, StartError};
 pub use model::Model;
 pub use real::Real;

@@ -48,7 +48,7 @@ fn beds(c: &mut Criterion, name: &str, particles: BedParticles) {
                 },
             )
             .unwrap();
-            sim.reset(Start::Saved(&model, &state)).unwrap();
+            sim.reset(Start::Motion(&model, &state)).unwrap();
             group.throughput(Throughput::Elements(n as u64 * STEPS));
             group.bench_with_input(
                 BenchmarkId::new(format!("{threads}-thread"), n),

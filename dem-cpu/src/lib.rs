@@ -38,6 +38,8 @@ mod walls;
 // The particle record and the scene's polyhedra in the backend's real type.
 mod particles;
 mod shapes;
+// Save and restore of the whole state.
+mod saved;
 
 use checks::Deepest;
 use dem_core::backend::{
@@ -411,10 +413,29 @@ impl<R: Real> Backend for CpuBackend<R> {
         self.warnings.clone()
     }
 
+    fn kind(&self) -> String {
+        Self::kind_name()
+    }
+
+    fn save(&self) -> Result<dem_core::Saved, MachineError> {
+        self.save_record()
+    }
+
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {
         let (model, saved) = match start {
             Start::Scene(m) => (m, None),
-            Start::Saved(m, s) => (m, Some(s)),
+            Start::Motion(m, s) => (m, Some(s)),
+            Start::Saved(m, saved) => {
+                if m.without_particles() != self.model {
+                    *self = Self::without_particles(
+                        m,
+                        self.options,
+                        m.max_radius(),
+                        m.particles.len(),
+                    )?;
+                }
+                return Ok(self.restore_record(m, saved)?);
+            }
         };
         if model.without_particles() != self.model {
             *self = Self::new(model, self.options)?;

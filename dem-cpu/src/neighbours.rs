@@ -64,7 +64,9 @@ pub struct NeighbourList<R: Real> {
     pub particles: Rows,
     pub walls: Rows,
     /// Positions at the last build.
-    anchor: Vec<Vector3<R>>,
+    pub anchor: Vec<Vector3<R>>,
+    /// The simulated time of the last build (which walls were in place).
+    pub built_time: f64,
     pub builds: u64,
 }
 
@@ -75,6 +77,7 @@ impl<R: Real> NeighbourList<R> {
             particles: Rows::default(),
             walls: Rows::default(),
             anchor: Vec::new(),
+            built_time: 0.0,
             builds: 0,
         }
     }
@@ -91,6 +94,7 @@ impl<R: Real> NeighbourList<R> {
     pub fn rebuild(&mut self, particles: &[Particle<R>], walls: &Walls<R>, time: f64) {
         let n = particles.len();
         self.builds += 1;
+        self.built_time = time;
         self.anchor = particles.iter().map(|p| p.pos).collect();
         if n == 0 {
             self.particles = Rows {

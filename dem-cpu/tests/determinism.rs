@@ -301,11 +301,17 @@ fn a_saved_state_with_a_repeated_particle_is_refused() {
         other => panic!("expected a scene error, got {other}"),
     };
     state.ids[1] = state.ids[0];
-    let err = scene_error(b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err());
+    let err = scene_error(
+        b.reset(dem_core::Start::Motion(&model, &state))
+            .unwrap_err(),
+    );
     assert!(err.problem.contains("appears twice"), "{err}");
     state.ids[1] = 1;
     state.positions[3][0] = f64::NAN;
-    let err = scene_error(b.reset(dem_core::Start::Saved(&model, &state)).unwrap_err());
+    let err = scene_error(
+        b.reset(dem_core::Start::Motion(&model, &state))
+            .unwrap_err(),
+    );
     assert!(err.problem.contains("non-finite"), "{err}");
 }
 

@@ -254,7 +254,7 @@ fn a_restored_particle_faster_than_the_scene_allows_trips_the_speed_guard() {
     let mut b = cpu(&model);
     let mut saved = b.query(Fields::MOTION);
     saved.velocities[0] = [0.0, 0.0, 10.0];
-    b.reset(Start::Saved(&model, &saved)).unwrap();
+    b.reset(Start::Motion(&model, &saved)).unwrap();
     let e = b.step(1).unwrap_err();
     assert!(
         e.problem.contains("particle 0 moves at 1.0") && e.problem.contains("sqrt(2 E / m)"),
@@ -262,6 +262,6 @@ fn a_restored_particle_faster_than_the_scene_allows_trips_the_speed_guard() {
     );
     // Just under the bound it runs.
     saved.velocities[0] = [0.0, 0.0, 0.9 * bound];
-    b.reset(Start::Saved(&model, &saved)).unwrap();
+    b.reset(Start::Motion(&model, &saved)).unwrap();
     b.step(10).unwrap();
 }

@@ -36,7 +36,7 @@ fn beds(c: &mut Criterion) {
         let state = cpu.query(Fields::MOTION);
         let model = Model::from_scene(&bed_of(n, 0.45, particles), "bench bed").unwrap();
         let mut sim = GpuBackend::new(&model, gpu.clone()).unwrap();
-        sim.reset(Start::Saved(&model, &state)).unwrap();
+        sim.reset(Start::Motion(&model, &state)).unwrap();
         sim.step(STEPS).unwrap();
         group.throughput(Throughput::Elements(n as u64 * STEPS));
         group.bench_function(BenchmarkId::new(name, n), |b| {

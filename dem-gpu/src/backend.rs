@@ -260,10 +260,28 @@ impl Backend for GpuBackend {
         self.warnings.clone()
     }
 
+    fn kind(&self) -> String {
+        "gpu-f32".into()
+    }
+
+    fn save(&self) -> Result<dem_core::Saved, dem_core::MachineError> {
+        // PENDING (issue 13): the device buffers read back whole.
+        Err(dem_core::MachineError {
+            resource: "a saved GPU run".into(),
+            problem: "the GPU backend cannot save its state yet".into(),
+            fix: "run on the CPU backend to checkpoint".into(),
+        })
+    }
+
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {
         let (model, saved) = match start {
             Start::Scene(m) => (m, None),
-            Start::Saved(m, s) => (m, Some(s)),
+            Start::Motion(m, s) => (m, Some(s)),
+            Start::Saved(_, saved) => {
+                return Err(StartError::Scene(
+                    saved.wrong_kind("gpu-f32 (it cannot restore a saved run yet)"),
+                ))
+            }
         };
         if model.without_particles() != self.model {
             *self = Self::new(model, self.gpu.clone())?;

@@ -146,8 +146,8 @@ fn force_errors(
     g: &mut GpuBackend,
     c: &mut CpuBackend<f32>,
 ) -> (f64, f64) {
-    g.reset(Start::Saved(model, state)).unwrap();
-    c.reset(Start::Saved(model, state)).unwrap();
+    g.reset(Start::Motion(model, state)).unwrap();
+    c.reset(Start::Motion(model, state)).unwrap();
     let f = Fields::ALL;
     let (sg, sc) = (g.query(f), c.query(f));
     assert_eq!(
@@ -288,7 +288,7 @@ fn an_empty_scene_and_a_saved_state_round_trip() {
     let saved = g.query(Fields::MOTION);
     g.step(1000).unwrap();
     let later = g.query(Fields::MOTION);
-    g.reset(Start::Saved(&model, &saved)).unwrap();
+    g.reset(Start::Motion(&model, &saved)).unwrap();
     assert_eq!(g.query(Fields::NONE).summary.steps, 1000);
     g.step(1000).unwrap();
     let again = g.query(Fields::MOTION);
@@ -533,8 +533,8 @@ fn a_restored_particle_too_fast_trips_the_speed_guard_on_both() {
     };
     let mut saved = c.query(Fields::MOTION);
     saved.velocities[0] = [0.0, 0.0, 10.0];
-    g.reset(Start::Saved(&model, &saved)).unwrap();
-    c.reset(Start::Saved(&model, &saved)).unwrap();
+    g.reset(Start::Motion(&model, &saved)).unwrap();
+    c.reset(Start::Motion(&model, &saved)).unwrap();
     let (eg, ec) = (g.step(5).unwrap_err(), c.step(5).unwrap_err());
     assert_eq!(eg.step, 1, "{eg}");
     assert_eq!(ec.step, 1, "{ec}");

@@ -176,7 +176,7 @@ fn settled<B: Backend>(
     });
     if let Some(state) = cached.as_deref().and_then(bed_file::read) {
         let mut sim = open(timed_model, false)?;
-        sim.reset(Start::Saved(timed_model, &tiled(args, &state)))?;
+        sim.reset(Start::Motion(timed_model, &tiled(args, &state)))?;
         return Ok(sim);
     }
     let steps = (args.settle / DT).round() as u64;
@@ -200,7 +200,7 @@ fn settled<B: Backend>(
         })?;
     }
     let mut sim = open(timed_model, false)?;
-    sim.reset(Start::Saved(timed_model, &tiled(args, &state)))?;
+    sim.reset(Start::Motion(timed_model, &tiled(args, &state)))?;
     Ok(sim)
 }
 

@@ -47,8 +47,8 @@ fn compare_snapshot(
     reference: &mut dyn Backend,
     candidate: &mut dyn Backend,
 ) -> Result<SnapshotResult, Failure> {
-    reference.reset(Start::Saved(model, snap))?;
-    candidate.reset(Start::Saved(cand_model, snap))?;
+    reference.reset(Start::Motion(model, snap))?;
+    candidate.reset(Start::Motion(cand_model, snap))?;
     let r = reference.query(Fields::ALL);
     let c = candidate.query(Fields::ALL);
     let b = bounds(model, &r);
