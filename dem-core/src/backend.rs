@@ -217,7 +217,7 @@ pub fn check_energy(
 /// step loop (docs/ARCHITECTURE.md). Wall-contact forces are gathered in the
 /// force pass, so their time is in `forces`. Time a backend cannot put on one
 /// stage (a GPU without timestamp queries) is in `unattributed`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StageTimes {
     pub integrate: f64,
     pub sinks: f64,
@@ -238,6 +238,18 @@ impl StageTimes {
             ("checks", self.checks),
             ("unattributed", self.unattributed),
         ]
+    }
+
+    /// The sum of two, stage by stage (a resumed run's and its earlier part's).
+    pub fn plus(&self, earlier: &StageTimes) -> StageTimes {
+        StageTimes {
+            integrate: self.integrate + earlier.integrate,
+            sinks: self.sinks + earlier.sinks,
+            neighbours: self.neighbours + earlier.neighbours,
+            forces: self.forces + earlier.forces,
+            checks: self.checks + earlier.checks,
+            unattributed: self.unattributed + earlier.unattributed,
+        }
     }
 
     /// The time spent since `earlier`, stage by stage.

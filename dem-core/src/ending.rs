@@ -35,6 +35,16 @@ impl StillWatch {
         &self.rule
     }
 
+    /// Since when everything has been still (what a checkpoint keeps).
+    pub fn since(&self) -> Option<f64> {
+        self.since
+    }
+
+    /// Carries on from a checkpoint's `since`.
+    pub fn resume(&mut self, since: Option<f64>) {
+        self.since = since;
+    }
+
     /// Whether nothing has moved for the rule's duration, as of now.
     pub fn still(&mut self, backend: &dyn Backend) -> bool {
         let s = backend.query(Fields::NONE).summary;

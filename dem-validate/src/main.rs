@@ -1,6 +1,7 @@
-//! `dem-validate`: runs scenes, benchmarks the backends, and (later) runs the
-//! validation suite (`suite`). Exit codes: 0 done, 1 the run stopped (runaway numerics),
-//! 2 bad input (scene file or options).
+//! `dem-validate`: runs scenes, benchmarks the backends, and runs the
+//! validation suite (`suite`). Exit codes: 0 done, 1 the run stopped (runaway
+//! numerics, a write that failed), 2 bad input (scene file, checkpoint or
+//! options), 130 interrupted by Ctrl-C or SIGTERM (a checkpoint resumes it).
 
 mod backends;
 mod bench;
@@ -64,7 +65,7 @@ impl ForcePass {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, serde::Serialize, serde::Deserialize)]
 pub enum Precision {
     /// Double precision: the accuracy reference.
     F64,
@@ -134,6 +135,10 @@ fn main() -> ExitCode {
             eprintln!("error: {msg}");
             ExitCode::from(1)
         }
+        Err(Failure::Interrupted(msg)) => {
+            eprintln!("{msg}");
+            ExitCode::from(run::INTERRUPTED_EXIT)
+        }
     }
 }
 
@@ -143,6 +148,8 @@ pub enum Failure {
     BadInput(String),
     /// The run started but had to stop; what was written so far is kept.
     Stopped(String),
+    /// Ctrl-C or SIGTERM stopped the run after a final checkpoint.
+    Interrupted(String),
 }
 
 impl From<dem_core::SceneError> for Failure {

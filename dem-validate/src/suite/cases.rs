@@ -205,6 +205,9 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
                 let Some((case, dir)) = todo.get(k) else {
                     break;
                 };
+                if run::interrupted() {
+                    break;
+                }
                 let t0 = Instant::now();
                 let outcome = run_one(dir);
                 eprintln!(
@@ -216,6 +219,7 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
                         Ok(()) => "finished".to_string(),
                         Err(Failure::Stopped(_)) => "stopped (see its summary.json)".into(),
                         Err(Failure::BadInput(m)) => format!("refused: {m}"),
+                        Err(Failure::Interrupted(_)) => "interrupted".into(),
                     },
                     t0.elapsed().as_secs_f64(),
                     started.elapsed().as_secs_f64()
@@ -226,8 +230,16 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
     });
     for (k, outcome) in results.into_inner().expect("no panics") {
         let (case, dir) = &todo[k];
-        if let Err(Failure::BadInput(m)) = outcome {
-            return Err(Failure::BadInput(format!("suite case {}: {m}", case.name)));
+        match outcome {
+            Err(Failure::BadInput(m)) => {
+                return Err(Failure::BadInput(format!("suite case {}: {m}", case.name)))
+            }
+            // Not finished: the case runs again next time.
+            Err(Failure::Interrupted(_)) => {
+                let _ = std::fs::remove_file(dir.join("summary.json"));
+                continue;
+            }
+            _ => {}
         }
         // A run that stopped still wrote its summary, which says why.
         let done = load(dir, case).ok_or_else(|| {
@@ -238,6 +250,11 @@ pub fn run_all(ctx: &Ctx, mut cases: Vec<Case>) -> Result<Runs, Failure> {
             ))
         })?;
         runs.insert(case.name.clone(), done);
+    }
+    if run::interrupted() {
+        return Err(Failure::Interrupted(
+            "suite interrupted: the finished cases are kept; run it again to do the rest".into(),
+        ));
     }
     Ok(runs)
 }
@@ -253,6 +270,8 @@ fn run_one(dir: &Path) -> Result<(), Failure> {
         force_pass: Default::default(),
         trace: true,
         skin: dem_cpu::DEFAULT_SKIN,
+        checkpoint_every: None,
+        resume: None,
         quiet: true,
         print_summary: false,
     })

@@ -1,0 +1,632 @@
+//! `dem-validate run`: one scene on one backend, with a progress bar; writes
+//! the discharge curve, the discharge events, trajectories on request, a
+//! summary and a chart into the output folder. Files grow by whole rows as
+//! the run goes (outputs.rs), so a run that stops early or is killed keeps
+//! everything up to that point. With `--checkpoint-every` it also writes
+//! checkpoints, and `--resume` continues one to the same bits as the run that
+//! never stopped (checkpoints.rs). Ctrl-C (SIGINT, SIGTERM) stops cleanly
+//! with a final checkpoint.
+
+mod checkpoints;
+mod outputs;
+mod summary;
+
+use crate::discharge::figures;
+use crate::{backends, chart, default_out, BackendChoice, Failure, Precision};
+use checkpoints::{Progress, SceneOrigin, Settings};
+use clap::Args;
+use dem_core::ending::StillWatch;
+use dem_core::model::{plan, Choice};
+use dem_core::{Backend, Fields, Model, Start};
+use dem_cpu::{CpuOptions, DEFAULT_SKIN};
+use indicatif::{ProgressBar, ProgressStyle};
+use outputs::Outputs;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+use summary::{precision_choice, print_summary, shares, ModelChoice, RunSummary};
+
+/// The embedded default scene: the lab hopper at beta = 60 deg with 2000 spheres.
+pub const DEFAULT_SCENE: &str = include_str!("../../../data/scenes/hopper-60-spheres.ron");
+const DEFAULT_SCENE_NAME: &str = "embedded scene data/scenes/hopper-60-spheres.ron";
+
+/// Exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells do).
+pub const INTERRUPTED_EXIT: u8 = 130;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Scene file (.ron); leave out to run the embedded default hopper.
+    pub scene: Option<PathBuf>,
+    /// Output folder [default: out/<scene name>].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stop at this simulated time, s (overrides the scene's end time).
+    #[arg(long)]
+    pub until: Option<f64>,
+    /// Worker threads [default: one per core].
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Which backend runs the scene.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    pub backend: BackendChoice,
+    /// Floating-point type [default: f64 on the CPU, f32 on the GPU, which has no f64].
+    #[arg(long, value_enum)]
+    pub precision: Option<Precision>,
+    #[command(flatten)]
+    pub force_pass: crate::ForcePass,
+    /// Also write particle trajectories (trace.csv) at the scene's trace interval.
+    #[arg(long)]
+    pub trace: bool,
+    /// Verlet skin as a fraction of the largest diameter.
+    #[arg(long, default_value_t = DEFAULT_SKIN)]
+    pub skin: f64,
+    /// Write a checkpoint into the output folder every S seconds of simulated
+    /// time (checkpoint.dem, the one before kept as checkpoint.prev.dem).
+    #[arg(long, value_name = "S")]
+    pub checkpoint_every: Option<f64>,
+    /// Continue the run whose output folder (or checkpoint file) this is, to the
+    /// same bits as if it had never stopped; its scene and settings come from the
+    /// checkpoint (only --threads and --quiet may be given).
+    #[arg(long, value_name = "DIR", conflicts_with_all = [
+        "scene", "out", "until", "backend", "precision", "pairs_once", "gather", "trace",
+        "skin", "checkpoint_every"])]
+    pub resume: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the model plan and the summary (the validation suite runs cases silently).
+    #[arg(skip = true)]
+    pub print_summary: bool,
+}
+
+pub fn run(args: RunArgs) -> Result<(), Failure> {
+    // Before any file is written: from then on Ctrl-C stops with a checkpoint.
+    interrupt_flag();
+    let prepared = match &args.resume {
+        Some(from) => resume(from, &args)?,
+        None => start(&args)?,
+    };
+    drive(prepared, &args)
+}
+
+/// A run ready to step: fresh or resumed.
+struct Prepared {
+    backend: Box<dyn Backend>,
+    /// The scene without its particles (the backend holds them).
+    model: Model,
+    plan: Vec<Choice>,
+    watch: Option<StillWatch>,
+    /// Particles and their mass at the start.
+    count: usize,
+    fill_mass: f64,
+    out: PathBuf,
+    outputs: Outputs,
+    origin: SceneOrigin,
+    settings: Settings,
+    /// Where a resumed run's command state stood.
+    resumed: Option<Progress>,
+}
+
+fn positive(value: Option<f64>, flag: &str, fix: &str) -> Result<(), Failure> {
+    match value {
+        Some(t) if !(t.is_finite() && t > 0.0) => {
+            Err(Failure::BadInput(format!("{flag} {t}: give {fix}")))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The scene, read and checked, with what a checkpoint keeps of it.
+fn load_scene(scene: Option<&Path>) -> Result<(Model, SceneOrigin), Failure> {
+    let (model, text, file, source) = match scene {
+        Some(path) => {
+            let model = Model::load(path)?;
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                Failure::BadInput(format!("{}: cannot be read: {e}", path.display()))
+            })?;
+            // An absolute path finds the scene's shape files from any folder a
+            // resume runs in.
+            let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+            let shown = path.display().to_string();
+            (model, text, file.display().to_string(), shown)
+        }
+        None => (
+            Model::parse(DEFAULT_SCENE, DEFAULT_SCENE_NAME)?,
+            DEFAULT_SCENE.to_string(),
+            DEFAULT_SCENE_NAME.to_string(),
+            "embedded default".to_string(),
+        ),
+    };
+    let fingerprint = dem_core::checkpoint::fingerprint(&model);
+    Ok((
+        model,
+        SceneOrigin {
+            text,
+            file,
+            source,
+            fingerprint,
+        },
+    ))
+}
+
+fn start(args: &RunArgs) -> Result<Prepared, Failure> {
+    let (mut model, origin) = load_scene(args.scene.as_deref())?;
+    model.source = origin.source.clone();
+    positive(args.until, "--until", "a positive simulated time in s")?;
+    positive(
+        args.checkpoint_every,
+        "--checkpoint-every",
+        "a positive interval of simulated time in s, e.g. 0.1",
+    )?;
+    if let Some(t) = args.until {
+        model.end_time = t;
+    }
+    if !(args.skin.is_finite() && args.skin >= 0.0) {
+        return Err(Failure::BadInput(format!(
+            "--skin {}: give a fraction of the diameter, e.g. 0.1",
+            args.skin
+        )));
+    }
+    let options = CpuOptions {
+        threads: args.threads,
+        skin: args.skin,
+        pairs_once: args.force_pass.pairs_once(),
+    };
+    // The backend takes the particles; keep what the report needs.
+    let (count, fill_mass) = (model.particles.len(), model.total_mass());
+    let watch = StillWatch::new(&model);
+    let mut plan = plan(&model);
+    let scene = model.without_particles();
+    let backend = backends::open(args.backend, args.precision, model, options)?;
+    plan.push(precision_choice(backend.as_ref(), args.precision));
+    let out = args.out.clone().unwrap_or_else(|| default_out(&scene.name));
+    std::fs::create_dir_all(&out).map_err(|e| write_failure(&out, e, None))?;
+    // Files of an earlier run in this folder would mix with this one's.
+    for stale in [
+        "summary.json",
+        "discharge.svg",
+        outputs::TRACE,
+        dem_core::checkpoint::NEWEST,
+        dem_core::checkpoint::PREVIOUS,
+    ] {
+        let _ = std::fs::remove_file(out.join(stale));
+    }
+    let outputs = Outputs::create(&out, args.trace).map_err(|e| write_failure(&out, e, None))?;
+    let settings = Settings {
+        kind: backend.kind(),
+        precision: args.precision,
+        skin: args.skin,
+        pairs_once: args.force_pass.pairs_once(),
+        trace: args.trace,
+        until: args.until,
+        checkpoint_every: args.checkpoint_every,
+    };
+    Ok(Prepared {
+        backend,
+        model: scene,
+        plan,
+        watch,
+        count,
+        fill_mass,
+        out,
+        outputs,
+        origin,
+        settings,
+        resumed: None,
+    })
+}
+
+fn resume(from: &Path, args: &RunArgs) -> Result<Prepared, Failure> {
+    let r = checkpoints::load(from)?;
+    let mut model = r.model;
+    model.source = r.origin.source.clone();
+    let settings = r.progress.settings.clone();
+    if let Some(t) = settings.until {
+        model.end_time = t;
+    }
+    let (count, fill_mass) = (model.particles.len(), model.total_mass());
+    let mut watch = StillWatch::new(&model);
+    if let Some(w) = &mut watch {
+        w.resume(r.progress.still_since);
+    }
+    let mut plan = plan(&model);
+    let (choice, precision) = settings.backend().expect("checked on load");
+    let options = CpuOptions {
+        threads: args.threads,
+        skin: settings.skin,
+        pairs_once: settings.pairs_once,
+    };
+    let scene = model.without_particles();
+    let mut backend = backends::open(choice, precision, model.clone(), options)?;
+    if backend.kind() != settings.kind {
+        return Err(Failure::BadInput(format!(
+            "{}: was written by the {} backend; {} opened instead\n  fix: resume on a machine with that backend",
+            r.from.display(),
+            settings.kind,
+            backend.kind()
+        )));
+    }
+    backend
+        .reset(Start::Saved(&model, &r.saved))
+        .map_err(|e| match Failure::from(e) {
+            Failure::BadInput(m) => Failure::BadInput(format!("{}: {m}", r.from.display())),
+            other => other,
+        })?;
+    drop(model);
+    plan.push(precision_choice(backend.as_ref(), settings.precision));
+    for stale in ["summary.json", "discharge.svg"] {
+        let _ = std::fs::remove_file(r.out.join(stale));
+    }
+    let outputs = Outputs::reopen(&r.out, &r.progress.lengths).map_err(|e| {
+        Failure::BadInput(format!(
+            "{e}\n  fix: resume with the output folder as the run left it"
+        ))
+    })?;
+    eprintln!(
+        "resuming from {} at t = {} s (step {})",
+        r.from.display(),
+        r.saved.summary.time,
+        r.saved.summary.steps
+    );
+    Ok(Prepared {
+        backend,
+        model: scene,
+        plan,
+        watch,
+        count,
+        fill_mass,
+        out: r.out,
+        outputs,
+        origin: r.origin,
+        settings,
+        resumed: Some(r.progress),
+    })
+}
+
+/// A write that failed while the run went on: the run stops (exit 1), what was
+/// written stays, and a checkpoint (if any) resumes it.
+fn write_failure(path: &Path, e: std::io::Error, resume_from: Option<&Path>) -> Failure {
+    let resume = match resume_from {
+        Some(out) => format!(
+            "; the last checkpoint is kept: resume with `dem-validate run --resume {}` once there is room",
+            out.display()
+        ),
+        None => String::new(),
+    };
+    Failure::Stopped(format!(
+        "{}: cannot write: {e}\n  what was written before is kept{resume}\n  fix: free disk space or choose another --out folder",
+        path.display()
+    ))
+}
+
+/// Ctrl-C and SIGTERM set this flag; the run stops at the end of its chunk.
+/// One handler for the process (the suite runs many runs in one).
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let set = flag.clone();
+        // Without a handler (one already set by an embedding program) Ctrl-C
+        // simply ends the process, as before.
+        let _ = ctrlc::set_handler(move || set.store(true, Ordering::SeqCst));
+        flag
+    })
+    .clone()
+}
+
+/// Whether Ctrl-C or SIGTERM has asked the process to stop.
+pub fn interrupted() -> bool {
+    interrupt_flag().load(Ordering::SeqCst)
+}
+
+/// Steps per chunk at most, so that Ctrl-C is answered within about a second
+/// or two of CPU time whatever the scene's size.
+const PARTICLE_STEPS_PER_CHUNK: f64 = 2e7;
+
+fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
+    let Prepared {
+        mut backend,
+        model,
+        plan,
+        mut watch,
+        count: n0,
+        fill_mass,
+        out,
+        mut outputs,
+        origin,
+        settings,
+        resumed,
+    } = p;
+    let backend = backend.as_mut();
+    let dt = model.time_step;
+    let total_steps = (model.end_time / dt).round() as u64;
+    let every = |interval: f64| ((interval / dt).round() as u64).max(1);
+    let output_every = every(model.output.interval);
+    let trace_every = every(model.output.trace_interval.unwrap_or(model.output.interval));
+    let checkpoint_every = settings.checkpoint_every.map(every);
+    let gate_step = model.gate_open_time.map(|t| (t / dt).round() as u64);
+    let interrupted = interrupt_flag();
+
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total_steps)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:40} {percent:>3}% t = {msg} (eta {eta})",
+        )
+        .expect("valid template"),
+    );
+    eprintln!(
+        "running '{}' ({} particles, {} s) on {} into {}",
+        model.name,
+        n0,
+        model.end_time,
+        backend.describe(),
+        out.display()
+    );
+    if args.print_summary {
+        // The suite's cases keep these in summary.json only.
+        for c in &plan {
+            eprintln!("  {c}");
+        }
+        if let Some(r) = &model.time_step_report {
+            eprintln!("{}", r.reason());
+        }
+        for warning in &model.warnings {
+            eprintln!("warning: {warning}");
+        }
+    }
+
+    let started = Instant::now();
+    let (mut ke_at_gate, mut warned, wall_before, stages_before) = match &resumed {
+        Some(r) => (
+            r.kinetic_energy_at_gate,
+            r.warned,
+            r.wall_time_s,
+            r.stage_seconds,
+        ),
+        None => (None, 0, 0.0, dem_core::StageTimes::default()),
+    };
+    let mut status = "finished".to_string();
+    let mut step = backend.query(Fields::NONE).summary.steps;
+    let checkpointing = checkpoint_every.is_some().then_some(out.as_path());
+    let failed = |path: &Path, e| write_failure(path, e, checkpointing);
+    // Writes what is due at `step` (everything when `last`): the files then
+    // hold every row up to this step.
+    let record = |backend: &dyn Backend, w: &mut Outputs, step: u64, last: bool| {
+        let s = backend.query(Fields::NONE).summary;
+        let events = backend.discharges();
+        let mut rows = String::new();
+        for e in &events[w.events_written..] {
+            let _ = writeln!(rows, "{:.6},{},{:.9e}", e.time, e.id, e.mass);
+        }
+        w.events
+            .append(&rows)
+            .map_err(|e| (w.events.path().to_owned(), e))?;
+        w.events_written = events.len();
+        if step.is_multiple_of(output_every) || step == total_steps || last {
+            let frac = if fill_mass > 0.0 {
+                s.discharged_mass / fill_mass
+            } else {
+                0.0
+            };
+            let row = format!(
+                "{:.6},{},{:.9e},{:.6}\n",
+                s.time, s.discharged_count, s.discharged_mass, frac
+            );
+            w.curve
+                .append(&row)
+                .map_err(|e| (w.curve.path().to_owned(), e))?;
+        }
+        if let Some(t) = &mut w.trace {
+            if step.is_multiple_of(trace_every) || step == total_steps || last {
+                let st = backend.query(Fields::MOTION);
+                let mut rows = String::new();
+                for k in 0..st.ids.len() {
+                    let (p, v, o, q) = (
+                        st.positions[k],
+                        st.velocities[k],
+                        st.angular_velocities[k],
+                        st.orientations[k],
+                    );
+                    let _ = writeln!(
+                        rows,
+                        "{:.6},{},{:.9e},{:.9e},{:.9e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e},{:.8},{:.8},{:.8},{:.8}",
+                        s.time, st.ids[k], p[0], p[1], p[2], v[0], v[1], v[2], o[0], o[1], o[2], q[0], q[1], q[2], q[3]
+                    );
+                }
+                t.append(&rows).map_err(|e| (t.path().to_owned(), e))?;
+            }
+        }
+        Ok::<(), (PathBuf, std::io::Error)>(())
+    };
+    let save = |backend: &dyn Backend,
+                outputs: &Outputs,
+                watch: &Option<StillWatch>,
+                ke_at_gate: Option<f64>,
+                warned: usize|
+     -> Result<(), Failure> {
+        let saved = backend.save().map_err(|e| {
+            Failure::Stopped(format!(
+                "the run cannot be saved: {e} (on the command line: --backend cpu)"
+            ))
+        })?;
+        let progress = Progress {
+            settings: settings.clone(),
+            lengths: outputs.lengths(),
+            kinetic_energy_at_gate: ke_at_gate,
+            warned,
+            still_since: watch.as_ref().and_then(StillWatch::since),
+            wall_time_s: wall_before + started.elapsed().as_secs_f64(),
+            stage_seconds: backend.stage_times().plus(&stages_before),
+        };
+        checkpoints::write(&out, &origin, saved, progress).map(|_| ())
+    };
+    if resumed.is_none() {
+        record(backend, &mut outputs, step, false).map_err(|(p, e)| failed(&p, e))?;
+        if gate_step == Some(0) {
+            ke_at_gate = Some(backend.query(Fields::NONE).summary.kinetic_energy);
+        }
+    }
+    while step < total_steps {
+        let particles = backend.query(Fields::NONE).summary.particles.max(1);
+        let chunk = ((PARTICLE_STEPS_PER_CHUNK / particles as f64) as u64).max(1);
+        let after_step = |every: u64| (step / every + 1) * every;
+        let mut next = after_step(output_every).min(total_steps).min(step + chunk);
+        if settings.trace {
+            next = next.min(after_step(trace_every));
+        }
+        if let Some(c) = checkpoint_every {
+            next = next.min(after_step(c));
+        }
+        if let Some(g) = gate_step {
+            if step < g && g < next {
+                next = g;
+            }
+        }
+        let result = backend.step(next - step);
+        let after = backend.query(Fields::NONE).summary;
+        step = after.steps;
+        if gate_step == Some(step) {
+            ke_at_gate = Some(after.kinetic_energy);
+        }
+        let run_warnings = backend.warnings();
+        for w in &run_warnings[warned..] {
+            bar.suspend(|| eprintln!("{w}"));
+        }
+        warned = run_warnings.len();
+        if let Err(e) = result {
+            status = format!("stopped: {e}");
+            record(backend, &mut outputs, step, true).map_err(|(p, e)| failed(&p, e))?;
+            break;
+        }
+        if after.particles == 0 {
+            // Nothing is left to simulate.
+            status = "finished: every particle discharged".into();
+            record(backend, &mut outputs, step, true).map_err(|(p, e)| failed(&p, e))?;
+            break;
+        }
+        // The still-watch looks at output times only, so that chunking (and so
+        // checkpoints) changes nothing it sees.
+        let output_time = step.is_multiple_of(output_every);
+        if let Some(r) = watch
+            .as_mut()
+            .filter(|_| output_time)
+            .and_then(|w| w.still(backend).then(|| *w.rule()))
+        {
+            status = format!(
+                "finished: nothing moves any more (every particle slower than {:.2e} m/s for {} s)",
+                r.speed, r.duration
+            );
+            record(backend, &mut outputs, step, true).map_err(|(p, e)| failed(&p, e))?;
+            break;
+        }
+        record(backend, &mut outputs, step, false).map_err(|(p, e)| failed(&p, e))?;
+        let due = checkpoint_every.is_some_and(|c| step.is_multiple_of(c) && step < total_steps);
+        let stop = interrupted.load(Ordering::SeqCst);
+        if due || stop {
+            save(backend, &outputs, &watch, ke_at_gate, warned)?;
+        }
+        if stop {
+            status = format!(
+                "interrupted at t = {} s (step {step}); resume with `dem-validate run --resume {}`",
+                after.time,
+                out.display()
+            );
+            // A last row for whoever reads the files now; a resume cuts it off.
+            record(backend, &mut outputs, step, true).map_err(|(p, e)| failed(&p, e))?;
+            break;
+        }
+        bar.set_position(step);
+        bar.set_message(format!(
+            "{:.3} s, {} discharged",
+            after.time, after.discharged_count
+        ));
+    }
+    bar.finish_and_clear();
+    let wall = wall_before + started.elapsed().as_secs_f64();
+    let events = backend.discharges();
+
+    let end = backend.query(Fields::NONE).summary;
+    // Every particle is stepped until the step a sink takes it out.
+    let particle_steps = events.iter().map(|e| (e.time / dt).round()).sum::<f64>()
+        + (end.particles as f64) * end.steps as f64;
+    let flow = figures(&events, fill_mass, model.gate_open_time.unwrap_or(0.0));
+    let summary = RunSummary {
+        scene: &model.name,
+        source: &model.source,
+        backend: backend.describe(),
+        status: status.clone(),
+        particles_at_start: n0,
+        particles_left: end.particles,
+        fill_mass_kg: fill_mass,
+        discharged_count: end.discharged_count,
+        discharged_mass_kg: end.discharged_mass,
+        gate_open_time_s: model.gate_open_time,
+        kinetic_energy_at_gate_j: ke_at_gate,
+        peak_overlap: end.peak_overlap,
+        time_step_s: model.time_step,
+        time_step_reason: model.time_step_report.as_ref().map(|r| r.reason()),
+        warnings: &model.warnings,
+        run_warnings: backend.warnings(),
+        flow,
+        simulated_time_s: end.time,
+        steps: end.steps,
+        wall_time_s: wall,
+        particle_steps,
+        particle_steps_per_s: particle_steps / wall.max(1e-9),
+        stage_seconds: backend.stage_times().plus(&stages_before),
+        stage_shares: shares(&backend.stage_times().plus(&stages_before)),
+        model: plan
+            .iter()
+            .map(|c| ModelChoice {
+                what: c.what,
+                chosen: c.chosen.clone(),
+                why: c.why.clone(),
+            })
+            .collect(),
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    let summary_path = out.join("summary.json");
+    std::fs::write(&summary_path, &json).map_err(|e| failed(&summary_path, e))?;
+    if args.print_summary {
+        print_summary(&summary);
+    }
+
+    let curve: Vec<(f64, f64)> = {
+        let mut m = 0.0;
+        let mut pts = vec![(0.0, 0.0)];
+        for e in &events {
+            m += e.mass;
+            pts.push((e.time, m / fill_mass.max(1e-300)));
+        }
+        pts.push((end.time, m / fill_mass.max(1e-300)));
+        pts
+    };
+    let svg = out.join("discharge.svg");
+    chart::discharge_chart(
+        &svg,
+        &format!("{}: discharge", model.name),
+        &[(backend.describe(), curve)],
+    )
+    // The figures are written already: a chart that fails is a warning, not a stop.
+    .unwrap_or_else(|e| eprintln!("warning: {}: chart not written: {e}", svg.display()));
+    eprintln!("wrote {}", out.display());
+    if status.starts_with("finished") {
+        Ok(())
+    } else if status.starts_with("interrupted") {
+        Err(Failure::Interrupted(format!(
+            "{status}\n  what was computed up to then is in {}",
+            out.display()
+        )))
+    } else {
+        Err(Failure::Stopped(format!(
+            "{status}\n  what was computed up to then is in {}",
+            out.display()
+        )))
+    }
+}

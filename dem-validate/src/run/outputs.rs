@@ -1,0 +1,181 @@
+//! The files a run writes as it goes: the discharge curve, the discharge
+//! events and (on request) the trajectories. Each record is appended with one
+//! write, so that a killed run leaves every file complete up to its last row;
+//! a write that fails (a full disk) is cut back to the last whole row. A
+//! resumed run cuts each file back to its length at the checkpoint and
+//! appends from there: no gap, no row twice.
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// A file that grows by whole records.
+pub struct Appender {
+    path: PathBuf,
+    file: File,
+    len: u64,
+}
+
+impl Appender {
+    /// A new file holding `header`.
+    pub fn create(path: PathBuf, header: &str) -> std::io::Result<Self> {
+        let file = File::create(&path)?;
+        let mut a = Appender { path, file, len: 0 };
+        a.append(header)?;
+        Ok(a)
+    }
+
+    /// The file as it was at a checkpoint: cut back to `len` bytes. A file
+    /// shorter than that has lost rows the run had written.
+    pub fn reopen(path: PathBuf, len: u64) -> Result<Self, String> {
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(|e| format!("{}: cannot be reopened: {e}", path.display()))?;
+        let now = file
+            .metadata()
+            .map_err(|e| format!("{}: {e}", path.display()))?
+            .len();
+        if now < len {
+            return Err(format!(
+                "{}: has {now} bytes where the checkpoint counted {len}: the file was cut or replaced \
+                 since the run wrote it",
+                path.display()
+            ));
+        }
+        file.set_len(len)
+            .map_err(|e| format!("{}: cannot be cut back: {e}", path.display()))?;
+        let mut a = Appender { path, file, len };
+        use std::io::Seek;
+        a.file
+            .seek(std::io::SeekFrom::Start(len))
+            .map_err(|e| format!("{}: {e}", a.path.display()))?;
+        Ok(a)
+    }
+
+    /// Appends whole rows; on failure cuts the file back to what it held.
+    pub fn append(&mut self, rows: &str) -> std::io::Result<()> {
+        if rows.is_empty() {
+            return Ok(());
+        }
+        match self.file.write_all(rows.as_bytes()) {
+            Ok(()) => {
+                self.len += rows.len() as u64;
+                Ok(())
+            }
+            Err(e) => {
+                let _ = self.file.set_len(self.len);
+                use std::io::Seek;
+                let _ = self.file.seek(std::io::SeekFrom::Start(self.len));
+                Err(e)
+            }
+        }
+    }
+
+    pub fn len(&self) -> u64 {
+        self.len
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+pub const CURVE: &str = "discharge.csv";
+pub const EVENTS: &str = "discharge_events.csv";
+pub const TRACE: &str = "trace.csv";
+
+pub const CURVE_HEADER: &str = "time_s,discharged_count,discharged_mass_kg,fraction_of_fill_mass\n";
+pub const EVENTS_HEADER: &str = "time_s,id,mass_kg\n";
+pub const TRACE_HEADER: &str = "time_s,id,x,y,z,vx,vy,vz,wx,wy,wz,qw,qx,qy,qz\n";
+
+/// The run's growing files.
+pub struct Outputs {
+    pub curve: Appender,
+    pub events: Appender,
+    pub trace: Option<Appender>,
+    /// Discharges already in the events file.
+    pub events_written: usize,
+}
+
+impl Outputs {
+    pub fn create(out: &Path, trace: bool) -> std::io::Result<Self> {
+        Ok(Outputs {
+            curve: Appender::create(out.join(CURVE), CURVE_HEADER)?,
+            events: Appender::create(out.join(EVENTS), EVENTS_HEADER)?,
+            trace: if trace {
+                Some(Appender::create(out.join(TRACE), TRACE_HEADER)?)
+            } else {
+                None
+            },
+            events_written: 0,
+        })
+    }
+
+    /// The files as a checkpoint left them.
+    pub fn reopen(out: &Path, lengths: &Lengths) -> Result<Self, String> {
+        Ok(Outputs {
+            curve: Appender::reopen(out.join(CURVE), lengths.curve)?,
+            events: Appender::reopen(out.join(EVENTS), lengths.events)?,
+            trace: match lengths.trace {
+                Some(len) => Some(Appender::reopen(out.join(TRACE), len)?),
+                None => None,
+            },
+            events_written: lengths.events_written,
+        })
+    }
+
+    pub fn lengths(&self) -> Lengths {
+        Lengths {
+            curve: self.curve.len(),
+            events: self.events.len(),
+            trace: self.trace.as_ref().map(Appender::len),
+            events_written: self.events_written,
+        }
+    }
+}
+
+/// How far each file had got at a checkpoint.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Lengths {
+    pub curve: u64,
+    pub events: u64,
+    pub trace: Option<u64>,
+    pub events_written: usize,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_reopened_file_continues_from_its_checkpoint_length() {
+        let dir = std::env::temp_dir().join(format!("dem-append-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("a.csv");
+        let mut a = Appender::create(path.clone(), "h\n").unwrap();
+        a.append("1\n").unwrap();
+        let at = a.len();
+        a.append("2\n3\n").unwrap();
+        drop(a);
+        let mut b = Appender::reopen(path.clone(), at).unwrap();
+        b.append("2\n").unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "h\n1\n2\n");
+        let e = Appender::reopen(path, 100).err().unwrap();
+        assert!(
+            e.contains("has 6 bytes where the checkpoint counted 100"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_rows_before_it() {
+        // /dev/full takes no byte: the write fails as on a full disk.
+        let Ok(mut a) = Appender::create("/dev/full".into(), "") else {
+            return; // not Linux
+        };
+        assert!(a.append("1\n").is_err());
+        assert_eq!(a.len(), 0);
+    }
+}
