@@ -106,9 +106,10 @@ pub enum Start<'a> {
     /// `State` and starts at zero; the discharge log starts empty. To continue
     /// a run exactly, use `Saved`.
     Motion(&'a Model, &'a State),
-    /// A run saved by [`Backend::save`] of the same kind of backend, from a
-    /// backend built on the same model (without particles is enough): the run
-    /// continues to the same bits as if it had never stopped.
+    /// A run saved by [`Backend::save`] of the same kind of backend (and the
+    /// same settings, such as the CPU's skin), with the model it ran (which
+    /// must still hold its particles, as for `Motion`): the run continues to
+    /// the same bits as if it had never stopped.
     Saved(&'a Model, &'a Saved),
 }
 

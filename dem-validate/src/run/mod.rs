@@ -308,9 +308,17 @@ fn interrupt_flag() -> Arc<AtomicBool> {
     FLAG.get_or_init(|| {
         let flag = Arc::new(AtomicBool::new(false));
         let set = flag.clone();
-        // Without a handler (one already set by an embedding program) Ctrl-C
-        // simply ends the process, as before.
-        let _ = ctrlc::set_handler(move || set.store(true, Ordering::SeqCst));
+        // The first Ctrl-C stops the run at the end of its chunk, with a
+        // checkpoint; a second one (a scene still loading, a user in a hurry)
+        // ends the process at once. Without a handler (one already set by an
+        // embedding program) Ctrl-C simply ends the process.
+        let _ = ctrlc::set_handler(move || {
+            if set.swap(true, Ordering::SeqCst) {
+                eprintln!("\nstopped at once: nothing more was written");
+                std::process::exit(INTERRUPTED_EXIT as i32);
+            }
+            eprintln!("\nstopping after this chunk of steps with a checkpoint (Ctrl-C again: stop at once)");
+        });
         flag
     })
     .clone()
@@ -472,11 +480,17 @@ fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
             ke_at_gate = Some(backend.query(Fields::NONE).summary.kinetic_energy);
         }
     }
+    bar.set_position(step);
     while step < total_steps {
         let particles = backend.query(Fields::NONE).summary.particles.max(1);
         let chunk = ((PARTICLE_STEPS_PER_CHUNK / particles as f64) as u64).max(1);
+        // Every bound is a multiple of its interval, counted from step 0, so a
+        // resumed run calls `step` over the same spans as the run that never
+        // stopped (a GPU run's warnings depend on them).
         let after_step = |every: u64| (step / every + 1) * every;
-        let mut next = after_step(output_every).min(total_steps).min(step + chunk);
+        let mut next = after_step(output_every)
+            .min(total_steps)
+            .min(after_step(chunk));
         if settings.trace {
             next = next.min(after_step(trace_every));
         }
