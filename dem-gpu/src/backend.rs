@@ -23,36 +23,44 @@ pub use crate::pipelines::step_source;
 pub use crate::upload::{MAX_POLYGON_VERTICES, SPRING_SLOTS};
 
 pub struct GpuBackend {
-    gpu: Gpu,
-    model: Model,
-    layouts: [wgpu::BindGroupLayout; 2],
-    kernels: Kernels,
+    pub(crate) gpu: Gpu,
+    pub(crate) model: Model,
+    pub(crate) layouts: [wgpu::BindGroupLayout; 2],
+    pub(crate) kernels: Kernels,
     /// The polyhedron tables (group 1), for scenes with polyhedra.
-    polyhedra: Polyhedra,
+    pub(crate) polyhedra: Polyhedra,
     /// Per-shape index into the polyhedron table, or NONE (spheres).
-    shape_index: Vec<u32>,
-    run: Option<Run>,
-    steps: u64,
-    discharges: Vec<Discharge>,
-    energy: EnergyBudget,
+    pub(crate) shape_index: Vec<u32>,
+    pub(crate) run: Option<Run>,
+    pub(crate) steps: u64,
+    pub(crate) discharges: Vec<Discharge>,
+    pub(crate) energy: EnergyBudget,
     /// Guards that tripped in a run told to go on, once per kind.
-    warnings: Vec<RunWarning>,
+    pub(crate) warnings: Vec<RunWarning>,
     /// Device time per stage, where the device has timestamp queries.
-    timer: Option<StageTimer>,
+    pub(crate) timer: Option<StageTimer>,
     /// Wall-clock time of the steps' submissions, status read included.
-    device_time: Duration,
+    pub(crate) device_time: Duration,
 }
 
 impl GpuBackend {
     /// A backend on `gpu` over a copy of the model's particles.
     pub fn new(model: &Model, gpu: Gpu) -> Result<Self, StartError> {
+        let mut backend = Self::bare(model, gpu)?;
+        backend.reset(Start::Scene(model))?;
+        Ok(backend)
+    }
+
+    /// A backend on `gpu` for the model, its pipelines and tables made,
+    /// with no run loaded yet (a reset loads one).
+    pub(crate) fn bare(model: &Model, gpu: Gpu) -> Result<Self, StartError> {
         check_model(model, &gpu)?;
         let polyhedra = model.has_polyhedra();
         let layouts = bind_group_layouts(&gpu);
         let kernels = Kernels::new(&gpu, &layouts, polyhedra);
         let (polyhedra, shape_index) = upload::polyhedra(&gpu, model, &layouts[1])?;
         let timer = StageTimer::new(&gpu);
-        let mut backend = GpuBackend {
+        Ok(GpuBackend {
             gpu,
             model: model.without_particles(),
             layouts,
@@ -66,9 +74,7 @@ impl GpuBackend {
             warnings: Vec::new(),
             timer,
             device_time: Duration::ZERO,
-        };
-        backend.reset(Start::Scene(model))?;
-        Ok(backend)
+        })
     }
 
     /// The adapter this backend runs on.
@@ -123,10 +129,7 @@ impl GpuBackend {
         self.steps = steps;
         self.discharges.clear();
         self.warnings.clear();
-        self.device_time = Duration::ZERO;
-        if let Some(t) = self.timer.as_mut() {
-            t.clear();
-        }
+        self.clear_times();
         // Forces of the loaded state, so that a query right after a reset has them.
         self.submit(
             Plan {
@@ -147,6 +150,14 @@ impl GpuBackend {
         );
         let sums = readback::sums(&self.gpu, self.run.as_ref().expect("loaded"));
         self.energy = EnergyBudget::new(&self.model, particles, sums);
+    }
+
+    /// The stage times start again (at a reset).
+    pub(crate) fn clear_times(&mut self) {
+        self.device_time = Duration::ZERO;
+        if let Some(t) = self.timer.as_mut() {
+            t.clear();
+        }
     }
 
     /// Takes in the discharges logged since the last look.
@@ -261,27 +272,19 @@ impl Backend for GpuBackend {
     }
 
     fn kind(&self) -> String {
-        "gpu-f32".into()
+        crate::saved::KIND.into()
     }
 
+    /// The state buffers read back whole, and the host's state (saved.rs).
     fn save(&self) -> Result<dem_core::Saved, dem_core::MachineError> {
-        // PENDING (issue 13): the device buffers read back whole.
-        Err(dem_core::MachineError {
-            resource: "a saved GPU run".into(),
-            problem: "the GPU backend cannot save its state yet".into(),
-            fix: "run on the CPU backend to checkpoint".into(),
-        })
+        self.save_record()
     }
 
     fn reset(&mut self, start: Start<'_>) -> Result<(), StartError> {
         let (model, saved) = match start {
             Start::Scene(m) => (m, None),
             Start::Motion(m, s) => (m, Some(s)),
-            Start::Saved(_, saved) => {
-                return Err(StartError::Scene(
-                    saved.wrong_kind("gpu-f32 (it cannot restore a saved run yet)"),
-                ))
-            }
+            Start::Saved(m, saved) => return self.restore_record(m, saved),
         };
         if model.without_particles() != self.model {
             *self = Self::new(model, self.gpu.clone())?;

@@ -49,6 +49,7 @@ pub mod layout;
 pub mod pipelines;
 pub mod poly_table;
 mod readback;
+mod saved;
 mod timing;
 mod upload;
 

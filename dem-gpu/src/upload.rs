@@ -31,6 +31,8 @@ pub(crate) struct Buffers {
     pub status: wgpu::Buffer,
     pub discharges: wgpu::Buffer,
     pub partials: wgpu::Buffer,
+    /// The tangential springs, two buffers that swap roles (see `Run::groups`).
+    pub springs: [wgpu::Buffer; 2],
 }
 
 /// Everything sized by the particle count, made at each reset.
@@ -43,6 +45,42 @@ pub(crate) struct Run {
     pub slots: u32,
     pub cells: u32,
     /// Force evaluations so far (picks the bind group).
+    pub evaluations: u64,
+    /// The particle-dependent part of the step's constants.
+    pub grid: Grid,
+}
+
+impl Run {
+    /// The springs buffer the next force evaluation reads (the last one's).
+    pub(crate) fn current_springs(&self) -> &wgpu::Buffer {
+        &self.buffers.springs[(self.evaluations % 2) as usize]
+    }
+}
+
+/// The hashed grid, fixed at upload from the particles then: its buckets,
+/// 1 / cell width and origin (part of `Params`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Grid {
+    pub cells: u32,
+    pub inv_cell: f32,
+    pub origin: [f32; 3],
+}
+
+/// What the state buffers of a run start with: a fresh upload's (the
+/// particles at rest in the grid, forces zero, no springs, an empty log), or
+/// a saved run's (saved.rs).
+pub(crate) struct Contents {
+    pub particles: Vec<Particle>,
+    pub infos: Vec<Info>,
+    pub grid: Grid,
+    pub status: Status,
+    /// The last force evaluation's, or zero.
+    pub forces: Option<Vec<Force>>,
+    /// The device's discharge log (one entry per slot), or empty.
+    pub discharges: Option<Vec<Discharge>>,
+    /// The springs the next force evaluation reads, or none.
+    pub springs: Option<Vec<Spring>>,
+    /// Force evaluations so far: which springs buffer is read next.
     pub evaluations: u64,
 }
 
@@ -93,27 +131,26 @@ pub(crate) fn check_model(model: &Model, gpu: &Gpu) -> Result<(), StartError> {
                 .into(),
         }));
     }
-    let springs = if model.contact.tangential.has_history() {
-        SPRING_SLOTS as usize * std::mem::size_of::<Spring>()
-    } else {
-        0
-    };
+    check_slots(model, model.particles.len() as u64, gpu)
+}
+
+/// Whether `slots` particle slots of `model` fit the adapter's largest binding.
+pub(crate) fn check_slots(model: &Model, slots: u64, gpu: &Gpu) -> Result<(), StartError> {
+    let springs = spring_slots(model) as usize * std::mem::size_of::<Spring>();
     let per_particle = std::mem::size_of::<Particle>()
         .max(std::mem::size_of::<Force>())
         .max(springs) as u64;
-    let largest = model.particles.len() as u64 * per_particle;
+    let largest = slots * per_particle;
     if largest > gpu.limits.max_storage_buffer_binding_size {
         return Err(SceneError::new(
             "particles",
             format!(
-                "{} particles need a {largest}-byte buffer; the adapter {} binds at most {}",
-                model.particles.len(),
-                gpu.info.name,
-                gpu.limits.max_storage_buffer_binding_size
+                "{slots} particles need a {largest}-byte buffer; the adapter {} binds at most {}",
+                gpu.info.name, gpu.limits.max_storage_buffer_binding_size
             ),
             "use fewer particles, or a GPU with larger buffers",
         )
-        .in_file(file)
+        .in_file(&model.source)
         .into());
     }
     Ok(())
@@ -139,10 +176,15 @@ pub(crate) fn polyhedra(
     Ok((Some((table, group)), index))
 }
 
+/// The hashed grid's buckets for `slots` particle slots: a power of two
+/// about twice the particles, at least one scan block.
+pub(crate) fn cells_for(slots: u32) -> u32 {
+    (2 * slots).next_power_of_two().clamp(256, 1 << 23)
+}
+
 /// The hashed grid's buckets, cell width and origin for `particles`.
-fn grid(particles: &[ParticleInit], slots: u32) -> (u32, f64, [f32; 3]) {
-    // Buckets: a power of two about twice the particles, at least one scan block.
-    let cells = (2 * slots).next_power_of_two().clamp(256, 1 << 23);
+fn grid(particles: &[ParticleInit], slots: u32) -> Grid {
+    let cells = cells_for(slots);
     let max_radius = particles.iter().fold(0.0f64, |m, p| m.max(p.radius));
     // Cells wider than the longest reach by more than f32 rounding of a
     // cell index (about 6e-8 of the cells from the origin, a few thousand at most).
@@ -164,16 +206,15 @@ fn grid(particles: &[ParticleInit], slots: u32) -> (u32, f64, [f32; 3]) {
             0.0
         }
     });
-    (cells, cell, origin)
+    Grid {
+        cells,
+        inv_cell: (1.0 / cell) as f32,
+        origin,
+    }
 }
 
 /// The step's constants.
-fn params(
-    model: &Model,
-    slots: u32,
-    walls: usize,
-    (cells, cell, origin): (u32, f64, [f32; 3]),
-) -> Params {
+fn params(model: &Model, slots: u32, walls: usize, grid: Grid) -> Params {
     let (tangential, kt_ratio, ct_ratio) = match model.contact.tangential {
         TangentialModel::StickSlip => (0, 0.0, 0.0),
         TangentialModel::CundallStrack {
@@ -185,8 +226,8 @@ fn params(
         gravity: model.gravity.map(|g| g as f32).into(),
         dt: model.time_step as f32,
         n: slots,
-        cells,
-        inv_cell: (1.0 / cell) as f32,
+        cells: grid.cells,
+        inv_cell: grid.inv_cell,
         inv_dt: (1.0 / model.time_step) as f32,
         n_walls: walls as u32,
         n_sinks: model.sinks.len() as u32,
@@ -196,7 +237,7 @@ fn params(
         kt_ratio,
         ct_ratio,
         spring_slots: if tangential == 1 { SPRING_SLOTS } else { 0 },
-        grid_origin: origin,
+        grid_origin: grid.origin,
         integrator: match model.integrator {
             Integrator::VelocityVerlet => 0,
             Integrator::SymplecticEuler => 1,
@@ -228,23 +269,40 @@ pub(crate) fn upload(
     particles: &[ParticleInit],
     steps: u64,
 ) -> Run {
-    let n = particles.len() as u32;
-    let slots = n.max(1);
-    let grid = grid(particles, slots);
-    let cells = grid.0;
-    let (walls, vertices) = wall_elements(model);
-    let params = params(model, slots, walls.len(), grid);
-    let gpu_particles: Vec<Particle> = particles.iter().map(particle).collect();
-    let infos: Vec<Info> = particles
-        .iter()
-        .map(|p| Info {
-            id: p.id,
-            material: p.material as u32,
-            shape: shape_index[p.shape as usize],
-            alive: 1,
-        })
-        .collect();
-    let sinks: Vec<Sink> = model
+    let slots = (particles.len() as u32).max(1);
+    let contents = Contents {
+        particles: particles.iter().map(particle).collect(),
+        infos: particles
+            .iter()
+            .map(|p| Info {
+                id: p.id,
+                material: p.material as u32,
+                shape: shape_index[p.shape as usize],
+                alive: 1,
+            })
+            .collect(),
+        grid: grid(particles, slots),
+        status: Status {
+            step: steps as u32,
+            nan_id: NONE,
+            capacity_id: NONE,
+            domain_id: NONE,
+            domain_step: NONE,
+            speed_id: NONE,
+            speed_step: NONE,
+            ..Status::default()
+        },
+        forces: None,
+        discharges: None,
+        springs: None,
+        evaluations: 0,
+    };
+    upload_contents(gpu, model, layout, contents)
+}
+
+/// The model's sinks as the shaders read them.
+fn sinks(model: &Model) -> Vec<Sink> {
+    model
         .sinks
         .iter()
         .map(|s| Sink {
@@ -256,17 +314,50 @@ pub(crate) fn upload(
                 0.0,
             ],
         })
-        .collect();
-    let status = Status {
-        step: steps as u32,
-        nan_id: NONE,
-        capacity_id: NONE,
-        domain_id: NONE,
-        domain_step: NONE,
-        speed_id: NONE,
-        speed_step: NONE,
-        ..Status::default()
+        .collect()
+}
+
+/// Spring slots per particle on the device: `SPRING_SLOTS` in scenes whose
+/// tangential law keeps a history, else none.
+pub(crate) fn spring_slots(model: &Model) -> u32 {
+    if model.contact.tangential.has_history() {
+        SPRING_SLOTS
+    } else {
+        0
+    }
+}
+
+/// The constant buffers of a run, as bytes: the step's constants less what
+/// depends on the particles (slots and grid), the walls, their vertices,
+/// the sinks and the pair laws. A saved run keeps their digest (saved.rs).
+pub(crate) fn constant_bytes(model: &Model) -> Vec<u8> {
+    let (walls, vertices) = wall_elements(model);
+    let grid = Grid {
+        cells: 0,
+        inv_cell: 0.0,
+        origin: [0.0; 3],
     };
+    let mut bytes = bytemuck::bytes_of(&params(model, 0, walls.len(), grid)).to_vec();
+    bytes.extend_from_slice(bytemuck::cast_slice(&walls));
+    bytes.extend_from_slice(bytemuck::cast_slice(&vertices));
+    bytes.extend_from_slice(bytemuck::cast_slice(&sinks(model)));
+    bytes.extend_from_slice(bytemuck::cast_slice(&pair_laws(model)));
+    bytes
+}
+
+/// A run over `contents` (one entry per particle slot), with the model's
+/// walls, sinks and pair laws, bound to `layout` (group 0).
+pub(crate) fn upload_contents(
+    gpu: &Gpu,
+    model: &Model,
+    layout: &wgpu::BindGroupLayout,
+    contents: Contents,
+) -> Run {
+    let slots = (contents.particles.len() as u32).max(1);
+    let grid = contents.grid;
+    let cells = grid.cells;
+    let (walls, vertices) = wall_elements(model);
+    let params = params(model, slots, walls.len(), grid);
     let spring_count = (slots * params.spring_slots).max(1) as usize;
     let empty = vec![
         Spring {
@@ -284,20 +375,31 @@ pub(crate) fn upload(
     gpu.queue
         .write_buffer(&uniform, 0, bytemuck::bytes_of(&params));
     let u32s = |label: &str, count: u64| gpu.zeroed(label, 4 * count);
+    let per_slot = |label: &str, size: usize| gpu.zeroed(label, (slots as usize * size) as u64);
+    // The springs the next evaluation reads in the buffer it reads them from.
+    let current = (contents.evaluations % 2) as usize;
+    let mut springs = [&empty, &empty];
+    if let Some(saved) = &contents.springs {
+        springs[current] = saved;
+    }
     let buffers = Buffers {
         params: uniform,
-        particles: gpu.storage("particles", &gpu_particles),
-        info: gpu.storage("info", &infos),
-        forces: gpu.zeroed(
-            "forces",
-            (slots as usize * std::mem::size_of::<Force>()) as u64,
-        ),
-        status: gpu.storage("status", &[status]),
-        discharges: gpu.zeroed(
-            "discharges",
-            (slots as usize * std::mem::size_of::<Discharge>()) as u64,
-        ),
+        particles: gpu.storage("particles", &contents.particles),
+        info: gpu.storage("info", &contents.infos),
+        forces: match &contents.forces {
+            Some(f) => gpu.storage("forces", f),
+            None => per_slot("forces", std::mem::size_of::<Force>()),
+        },
+        status: gpu.storage("status", &[contents.status]),
+        discharges: match &contents.discharges {
+            Some(d) => gpu.storage("discharges", d),
+            None => per_slot("discharges", std::mem::size_of::<Discharge>()),
+        },
         partials: gpu.zeroed("partials", 16 * workgroup_count(slots) as u64),
+        springs: [
+            gpu.storage("springs a", springs[0]),
+            gpu.storage("springs b", springs[1]),
+        ],
     };
     let cell_of = u32s("cell of", slots as u64);
     let cell_count = u32s("cell count", cells as u64);
@@ -307,12 +409,8 @@ pub(crate) fn upload(
     let block_sums = u32s("block sums", (cells / 256) as u64);
     let walls = gpu.storage("walls", &walls);
     let wall_vertices = gpu.storage("wall vertices", &vertices);
-    let sinks = gpu.storage("sinks", &sinks);
+    let sinks = gpu.storage("sinks", &sinks(model));
     let laws = gpu.storage("laws", &pair_laws(model));
-    let springs = [
-        gpu.storage("springs a", &empty),
-        gpu.storage("springs b", &empty),
-    ];
     // Group 0 in the order of its bindings (shaders/bindings.wgsl).
     let group = |old: &wgpu::Buffer, new: &wgpu::Buffer| {
         let all: [&wgpu::Buffer; 1 + STEP_STORAGE_BUFFERS as usize] = [
@@ -339,15 +437,16 @@ pub(crate) fn upload(
         gpu.bind_layout(layout, Some("step"), &all)
     };
     let groups = [
-        group(&springs[0], &springs[1]),
-        group(&springs[1], &springs[0]),
+        group(&buffers.springs[0], &buffers.springs[1]),
+        group(&buffers.springs[1], &buffers.springs[0]),
     ];
     Run {
         buffers,
         groups,
         slots,
         cells,
-        evaluations: 0,
+        evaluations: contents.evaluations,
+        grid,
     }
 }
 
