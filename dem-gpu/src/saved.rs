@@ -103,6 +103,8 @@ struct Checked {
 }
 
 impl GpuBackend {
+    /// The run as it stands: every state buffer read back (waits for the
+    /// device) and the host's state.
     pub(crate) fn save_record(&self) -> Result<Saved, MachineError> {
         let run = self.run.as_ref().expect("loaded");
         let gpu = &self.gpu;
@@ -173,7 +175,8 @@ impl GpuBackend {
         }
         let checked = check(&r, model, saved)?;
         check_slots(model, checked.contents.infos.len() as u64, &self.gpu)?;
-        // Every check passed: from here on nothing fails but the device.
+        // Every check passed. Only a backend for another model can still fail
+        // to open, and `self` is replaced only once it has.
         if model.without_particles() != self.model {
             *self = GpuBackend::bare(model, self.gpu.clone())?;
         }
@@ -230,7 +233,7 @@ fn check(r: &Record, model: &Model, saved: &Saved) -> Result<Checked, SceneError
         }
         // A run reset from a motion holds some of the model's particles.
         if !model.particles.is_empty() {
-            same_particle(model, k, i, &particles[k])?;
+            same_particle(model, &shapes.index_of_shape, k, i, &particles[k])?;
         }
     }
     let mut ids: Vec<u32> = infos.iter().map(|i| i.id).collect();
@@ -261,8 +264,15 @@ fn check(r: &Record, model: &Model, saved: &Saved) -> Result<Checked, SceneError
 }
 
 /// Whether slot `k` of the record holds the model's particle of its id (same
-/// material, shape, radius and mass).
-fn same_particle(model: &Model, k: usize, i: &Info, p: &Particle) -> Result<(), SceneError> {
+/// material, shape, radius and mass); `shape_index` gives each model shape's
+/// polyhedron (none: spheres only).
+fn same_particle(
+    model: &Model,
+    shape_index: &[u32],
+    k: usize,
+    i: &Info,
+    p: &Particle,
+) -> Result<(), SceneError> {
     let Some(init) = model.particles.get(i.id as usize) else {
         return Err(another_scene(
             model,
@@ -273,14 +283,19 @@ fn same_particle(model: &Model, k: usize, i: &Info, p: &Particle) -> Result<(), 
             ),
         ));
     };
+    let shape = shape_index
+        .get(init.shape as usize)
+        .copied()
+        .unwrap_or(NONE);
     let same = init.material as u32 == i.material
+        && shape == i.shape
         && init.radius as f32 == p.pos_radius[3]
         && init.mass as f32 == p.vel_mass[3];
     if !same {
         return Err(another_scene(
             model,
             format!(
-                "slot {k} holds particle {} of another material, radius or mass than the scene's",
+                "slot {k} holds particle {} of another material, shape, radius or mass than the scene's",
                 i.id
             ),
         ));
