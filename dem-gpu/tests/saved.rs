@@ -1,10 +1,11 @@
 //! A saved GPU run continues to the same bits as the GPU run that never
 //! stopped (issue 13: "on the GPU backend against its own uninterrupted
 //! run"): spheres with stick-slip and with Cundall-Strack springs, and
-//! polyhedra, through a gate opening and discharges. First, that the GPU is
-//! deterministic against itself on this adapter (two uninterrupted runs
-//! equal), without which the comparison would mean nothing. And a record
-//! that does not fit is refused whole.
+//! polyhedra, through a gate opening and discharges, and a guard's warning
+//! in a run told to go on. First, that the GPU is deterministic against
+//! itself on this adapter (two uninterrupted runs equal), without which the
+//! comparison would mean nothing. And a record that does not fit is refused
+//! whole.
 
 use dem_core::{Backend, Fields, Model, Saved, Start, StartError};
 use dem_cpu::{CpuBackend, CpuOptions};
@@ -116,6 +117,49 @@ fn polyhedra_resume_to_the_same_bits() {
         GATE,
     );
     both(&gpu, &model, &[1, 1_000, 3_457], END);
+}
+
+/// A frictionless bead thrown at 1 m/s off a floor polygon 0.1 m wide, the
+/// guards told to warn (tests/backend.rs's `thrown`): it leaves the domain
+/// and the run goes on with one warning.
+const THROWN: &str = r#"Scene(name: "thrown", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1,
+    materials: [Material(name: "bead", density: 1600, restitution: 0.4, friction: 0,
+        wall_friction: 0, stiffness: Normal(3.2e5))],
+    particles: [Particle(shape: Sphere(radius: 0.004), material: "bead",
+        position: (0, 0, 0.00401), velocity: (1, 0, 0))],
+    walls: [(name: "floor", shape: Polygon(vertices: [(-0.05, -0.05, 0), (0.05, -0.05, 0),
+        (0.05, 0.05, 0), (-0.05, 0.05, 0)]))],
+    limits: (on_breach: Warn))"#;
+
+#[test]
+fn a_warning_is_saved_with_the_run() {
+    let Some(gpu) = Gpu::for_tests() else { return };
+    let model = Model::parse(THROWN, "thrown").unwrap();
+    // Until the guard trips (in the steps of a submission: 200), and on.
+    let mut straight = GpuBackend::new(&model, gpu.clone()).unwrap();
+    while straight.warnings().is_empty() {
+        straight.step(200).unwrap();
+    }
+    straight.step(1_000).unwrap();
+    let end = straight.query(Fields::NONE).summary.steps;
+    assert_eq!(straight.warnings().len(), 1, "{:?}", straight.warnings());
+    let tripped = straight.warnings()[0].step;
+    // Stops before and after the guard trips, at the ends of the straight
+    // run's submissions: a warning describes the particle as it is at the
+    // end of the submission in which it tripped.
+    let stops = [tripped / 400 * 200, (tripped / 200 + 3) * 200];
+    let mut run = GpuBackend::new(&model, gpu.clone()).unwrap();
+    let mut at = 0;
+    for stop in stops {
+        run.step(stop - at).unwrap();
+        at = stop;
+        let saved = run.save().unwrap();
+        run = GpuBackend::new(&model, gpu.clone()).unwrap();
+        run.reset(Start::Saved(&model, &saved)).unwrap();
+    }
+    run.step(end - at).unwrap();
+    assert_eq!(run.warnings(), straight.warnings());
+    assert_eq!(run.query(Fields::ALL), straight.query(Fields::ALL));
 }
 
 fn scene_error(e: StartError) -> String {
