@@ -3,7 +3,8 @@
 //! (encode.rs) that never leaves the device. The host reads back only a
 //! 32-byte status between batches of steps (to stop on runaway numerics, as
 //! the CPU backend does), the energy sums every `ENERGY_CHECK_EVERY` steps,
-//! and what `query` asks for (readback.rs). This module is the orchestration.
+//! and what `query` asks for (readback.rs); `save` reads every state buffer
+//! (saved.rs). This module is the orchestration.
 
 use crate::device::Gpu;
 use crate::encode::{Plan, Step, STEPS_PER_SUBMIT};
@@ -26,11 +27,11 @@ pub struct GpuBackend {
     pub(crate) gpu: Gpu,
     pub(crate) model: Model,
     pub(crate) layouts: [wgpu::BindGroupLayout; 2],
-    pub(crate) kernels: Kernels,
+    kernels: Kernels,
     /// The polyhedron tables (group 1), for scenes with polyhedra.
-    pub(crate) polyhedra: Polyhedra,
+    polyhedra: Polyhedra,
     /// Per-shape index into the polyhedron table, or NONE (spheres).
-    pub(crate) shape_index: Vec<u32>,
+    shape_index: Vec<u32>,
     pub(crate) run: Option<Run>,
     pub(crate) steps: u64,
     pub(crate) discharges: Vec<Discharge>,
@@ -38,9 +39,9 @@ pub struct GpuBackend {
     /// Guards that tripped in a run told to go on, once per kind.
     pub(crate) warnings: Vec<RunWarning>,
     /// Device time per stage, where the device has timestamp queries.
-    pub(crate) timer: Option<StageTimer>,
+    timer: Option<StageTimer>,
     /// Wall-clock time of the steps' submissions, status read included.
-    pub(crate) device_time: Duration,
+    device_time: Duration,
 }
 
 impl GpuBackend {

@@ -28,7 +28,9 @@
 //! pipelines; `upload` puts a model in buffers; `encode` holds the step as a
 //! table of dispatches; `readback` reads status, discharges, failures and
 //! energy sums; `timing` splits device time by stage where the adapter has
-//! timestamp queries; [`backend`] ties them together as [`GpuBackend`].
+//! timestamp queries; `saved` saves a run's state buffers and restores them
+//! (`Backend::save`, `Start::Saved`); [`backend`] ties them together as
+//! [`GpuBackend`].
 //!
 //! ```no_run
 //! use dem_core::{Backend, Fields, Model};
