@@ -107,6 +107,18 @@ fn assert_same_run(straight: &Path, resumed: &Path, what: &str) {
 /// Kills the run with SIGKILL at random moments and resumes it each time,
 /// until it finishes; returns how many kills fell while it ran.
 fn kill_and_resume(scene: &Path, out: &Path, extra: &[&str], seed: u64) -> usize {
+    kill_and_resume_after(scene, out, extra, seed, (40, 200))
+}
+
+/// As `kill_and_resume`, each kill a random number of milliseconds in
+/// `delay` after its start.
+fn kill_and_resume_after(
+    scene: &Path,
+    out: &Path,
+    extra: &[&str],
+    seed: u64,
+    delay: (u64, u64),
+) -> usize {
     let mut rng = SplitMix64::new(seed);
     let (scene, out_s) = (scene.to_str().unwrap(), out.to_str().unwrap());
     let mut fresh: Vec<&str> = vec![
@@ -127,16 +139,18 @@ fn kill_and_resume(scene: &Path, out: &Path, extra: &[&str], seed: u64) -> usize
         if attempt >= 8 {
             // Enough kills: let it finish.
             assert!(run(args).status.success(), "the last resume failed");
+            eprintln!("{}: {kills} kills in {attempt} starts", out.display());
             return kills;
         }
         let mut child = spawn(args);
-        std::thread::sleep(Duration::from_millis(40 + rng.next_u64() % 200));
+        std::thread::sleep(Duration::from_millis(delay.0 + rng.next_u64() % delay.1));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap();
             kills += 1;
         }
         let status = child.wait().unwrap();
         if status.success() {
+            eprintln!("{}: {kills} kills in {} starts", out.display(), attempt + 1);
             return kills;
         }
     }
@@ -172,6 +186,27 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_bits_in_f64_and_f32() {
         );
         assert_same_run(&straight, &killed, &format!("{precision}, {kills} kills"));
     }
+}
+
+/// The GPU backend against its own uninterrupted run (lavapipe in CI: the
+/// kills come later, its runs being slower). Skipped without an adapter
+/// unless DEM_REQUIRE_GPU is set.
+#[test]
+fn a_gpu_run_killed_at_random_moments_resumes_to_the_same_bits() {
+    if dem_gpu::device::Gpu::for_tests().is_none() {
+        return;
+    }
+    let dir = scratch("kill-gpu");
+    let scene = write_scene(
+        &dir,
+        &hopper(SPHERES).replace("end_time: 0.1", "end_time: 0.06"),
+    );
+    let extra = ["--backend", "gpu"];
+    let straight = straight_run(&dir, &scene, &extra);
+    let killed = dir.join("killed");
+    let kills = kill_and_resume_after(&scene, &killed, &extra, 21, (700, 1500));
+    assert!(kills >= 2, "only {kills} kills fell during the GPU run");
+    assert_same_run(&straight, &killed, &format!("gpu, {kills} kills"));
 }
 
 #[test]
