@@ -131,7 +131,7 @@ fn kill_and_resume_after(
     ];
     fresh.extend(extra);
     let resume = ["--resume", out_s];
-    let mut kills = 0;
+    let (mut kills, mut mid_write) = (0, 0);
     for attempt in 0..40 {
         let has_checkpoint =
             out.join("checkpoint.dem").exists() || out.join("checkpoint.prev.dem").exists();
@@ -139,7 +139,10 @@ fn kill_and_resume_after(
         if attempt >= 8 {
             // Enough kills: let it finish.
             assert!(run(args).status.success(), "the last resume failed");
-            eprintln!("{}: {kills} kills in {attempt} starts", out.display());
+            eprintln!(
+                "{}: {kills} kills in {attempt} starts, {mid_write} with a checkpoint file half-written",
+                out.display()
+            );
             return kills;
         }
         let mut child = spawn(args);
@@ -149,8 +152,17 @@ fn kill_and_resume_after(
             kills += 1;
         }
         let status = child.wait().unwrap();
+        if out.join("checkpoint.dem.writing").exists() {
+            // This kill fell while a checkpoint was being written (or between
+            // its renames): the next start must still resume.
+            mid_write += 1;
+        }
         if status.success() {
-            eprintln!("{}: {kills} kills in {} starts", out.display(), attempt + 1);
+            eprintln!(
+                "{}: {kills} kills in {} starts, {mid_write} with a checkpoint file half-written",
+                out.display(),
+                attempt + 1
+            );
             return kills;
         }
     }
@@ -175,7 +187,10 @@ fn straight_run(dir: &Path, scene: &Path, extra: &[&str]) -> PathBuf {
 fn a_run_killed_at_random_moments_resumes_to_the_same_bits_in_f64_and_f32() {
     for (k, precision) in ["f64", "f32"].iter().enumerate() {
         let dir = scratch(&format!("kill-{precision}"));
-        let scene = write_scene(&dir, &hopper(SPHERES));
+        let scene = write_scene(
+            &dir,
+            &hopper(SPHERES).replace("end_time: 0.1", "end_time: 0.2"),
+        );
         let extra = ["--precision", precision];
         let straight = straight_run(&dir, &scene, &extra);
         let killed = dir.join("killed");
@@ -216,12 +231,12 @@ fn polyhedra_resume_to_the_same_bits() {
         &dir,
         &hopper("Platonic(solid: Dodecahedron, size: Circumradius(0.0025))")
             .replace("count: 150", "count: 40")
-            .replace("end_time: 0.1", "end_time: 0.06"),
+            .replace("end_time: 0.1", "end_time: 0.12"),
     );
     let straight = straight_run(&dir, &scene, &[]);
     let killed = dir.join("killed");
     let kills = kill_and_resume(&scene, &killed, &[], 5);
-    assert!(kills >= 1, "no kill fell during the run");
+    assert!(kills >= 2, "only {kills} kills fell during the run");
     assert_same_run(&straight, &killed, &format!("dodecahedra, {kills} kills"));
 }
 
