@@ -56,6 +56,10 @@ pub struct BenchArgs {
     /// lists and touch all memory).
     #[arg(long, default_value_t = 100)]
     pub warmup: u64,
+    /// After the timed steps, time a checkpoint of the bed written into DIR
+    /// (save, encode and write) and its restore (CPU).
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint: Option<std::path::PathBuf>,
 }
 
 impl BenchArgs {
@@ -245,7 +249,12 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let timed_model = Model::from_scene(&bed(args, args.timed_n(), 0.45), "bench bed")?;
     // Settle on every core; only the timed steps run on --threads.
     let t0 = Instant::now();
+    let mut kept_model = None;
     let mut sim = if args.settle > 0.0 {
+        // Only a checkpoint's restore needs it (a copy would count in the peak memory).
+        if args.checkpoint.is_some() {
+            kept_model = Some(timed_model.clone());
+        }
         settled(args, &timed_model, |m, settling| {
             let threads = if settling { 0 } else { options.threads };
             Ok(CpuBackend::<R>::new(m, CpuOptions { threads, ..options })?)
@@ -319,6 +328,51 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
         rss as f64 / 1048576.0,
         rss_start as f64 / 1048576.0
     );
+    if let Some(dir) = &args.checkpoint {
+        time_checkpoint(&mut sim, kept_model.as_ref(), dir, args.timed_n())?;
+    }
+    Ok(())
+}
+
+/// The cost of a checkpoint of this run: save, write (encode, checksum,
+/// sync, rename), read back and restore; and that the restore is the same bits.
+fn time_checkpoint<R: Real>(
+    sim: &mut CpuBackend<R>,
+    model: Option<&Model>,
+    dir: &std::path::Path,
+    n: usize,
+) -> Result<(), Failure> {
+    use dem_core::checkpoint::{self, Checkpoint};
+    std::fs::create_dir_all(dir).map_err(|e| crate::io_failure(dir, e))?;
+    let t0 = Instant::now();
+    let saved = sim.save().map_err(|e| Failure::Stopped(e.to_string()))?;
+    let t1 = Instant::now();
+    let file = Checkpoint {
+        scene_text: String::new(),
+        scene_file: "bench bed".into(),
+        fingerprint: 0,
+        saved,
+        driver: (),
+    };
+    let bytes = checkpoint::write(dir, &file).map_err(|e| crate::io_failure(dir, e))?;
+    let t2 = Instant::now();
+    println!(
+        "checkpoint             {:.0} bytes per particle, save {:.3} s, write {:.3} s",
+        bytes as f64 / n as f64,
+        (t1 - t0).as_secs_f64(),
+        (t2 - t1).as_secs_f64()
+    );
+    if let Some(model) = model {
+        let before = sim.query(Fields::ALL);
+        let t3 = Instant::now();
+        let back: Checkpoint<()> = checkpoint::read(&dir.join(checkpoint::NEWEST))?;
+        sim.reset(Start::Saved(model, &back.saved))?;
+        println!(
+            "restore                read and restore {:.3} s, same bits: {}",
+            t3.elapsed().as_secs_f64(),
+            sim.query(Fields::ALL) == before
+        );
+    }
     Ok(())
 }
 
