@@ -606,7 +606,7 @@ fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     let summary_path = out.join("summary.json");
-    std::fs::write(&summary_path, &json).map_err(|e| failed(&summary_path, e))?;
+    outputs::write_whole(&summary_path, json.as_bytes()).map_err(|e| failed(&summary_path, e))?;
     if args.print_summary {
         print_summary(&summary);
     }
@@ -622,11 +622,13 @@ fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
         pts
     };
     let svg = out.join("discharge.svg");
+    let svg_beside = outputs::writing(&svg);
     chart::discharge_chart(
-        &svg,
+        &svg_beside,
         &format!("{}: discharge", model.name),
         &[(backend.describe(), curve)],
     )
+    .and_then(|()| std::fs::rename(&svg_beside, &svg).map_err(|e| e.to_string()))
     // The figures are written already: a chart that fails is a warning, not a stop.
     .unwrap_or_else(|e| eprintln!("warning: {}: chart not written: {e}", svg.display()));
     eprintln!("wrote {}", out.display());

@@ -82,6 +82,21 @@ impl Appender {
     }
 }
 
+/// Writes a whole file (the summary) beside its name and renames it into
+/// place: a kill leaves the old file or the new one, never half of one.
+pub fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let beside = writing(path);
+    std::fs::write(&beside, bytes)?;
+    std::fs::rename(&beside, path)
+}
+
+/// The name a file is written under before it is renamed into place.
+pub fn writing(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".writing");
+    path.with_file_name(name)
+}
+
 pub const CURVE: &str = "discharge.csv";
 pub const EVENTS: &str = "discharge_events.csv";
 pub const TRACE: &str = "trace.csv";
