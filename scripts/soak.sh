@@ -3,18 +3,24 @@
 # process: every run must give the same bits (discharge curve, events, summary physics)
 # and the same peak memory; then a bed of about a million spheres (the settled
 # 20,000-sphere bench bed tiled 7 x 7) stepped STEPS steps with its resident memory
-# sampled every few seconds: it must not grow once the bed is built.
-# Usage: scripts/soak.sh [RUNS] [STEPS]   (docs/RELIABILITY.md has the figures)
+# sampled every few seconds: once the bed is built it may grow only with its
+# neighbour lists (the tiled copies compact where they meet, so the contacts and the
+# lists grow; the bench prints the state's bytes before and after the steps).
+# Usage: scripts/soak.sh [RUNS] [STEPS] [main|bed|both]   (docs/RELIABILITY.md has the figures)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 runs=${1:-10}
 steps=${2:-1000}
+part=${3:-both}   # main, bed or both
 work=${WORK:-/tmp/dem-soak}
 beds=${BEDS:-/tmp/dem-beds}
 mkdir -p "$work" "$beds"
 (cd "$root" && cargo build --release -q -p dem-validate)
-ours="$root/target/release/dem-validate"
+# A copy: a build during the soak must not change the binary under it.
+cp "$root/target/release/dem-validate" "$work/dem-validate"
+ours="$work/dem-validate"
 
+if [ "$part" != bed ]; then
 echo "== the main job, $runs runs"
 first=""
 for i in $(seq 1 "$runs"); do
@@ -35,6 +41,8 @@ PY
   if [ -z "$first" ]; then first=$hash; elif [ "$hash" != "$first" ]; then echo "FAIL: run $i differs"; exit 1; fi
 done
 echo "all $runs runs gave the same bits"
+fi
+[ "$part" = main ] && exit 0
 
 echo "== about a million spheres, $steps steps, resident memory every 5 s"
 "$ours" bench --n 20000 --tile 7 --warmup 10 --steps "$steps" --bed-cache "$beds" > "$work/bed.txt" 2>&1 &
@@ -46,4 +54,4 @@ while kill -0 "$pid" 2>/dev/null; do
   sleep 5
 done
 wait "$pid"
-grep -E "^(n|steps|particle_steps_per_s|peak_rss|wall_s)" "$work/bed.txt" || cat "$work/bed.txt"
+grep -E "^(n|steps|particle_steps_per_s|contacts|list_builds|state_bytes|peak_rss|wall_s)" "$work/bed.txt" || cat "$work/bed.txt"

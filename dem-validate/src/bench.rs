@@ -269,6 +269,7 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
     let before = sim.query(Fields::NONE).summary;
     let builds_before = sim.list_builds();
     let stages_before = sim.stage_times();
+    let state_before = sim.state_bytes();
     let t1 = Instant::now();
     sim.step(args.steps)
         .map_err(|e| Failure::Stopped(e.to_string()))?;
@@ -319,8 +320,9 @@ fn bench_in<R: Real>(args: &BenchArgs) -> Result<(), Failure> {
             .report(|t| format!("{:.0}%", 100.0 * t / wall))
     );
     println!(
-        "state_bytes_per_particle {:.0}",
-        sim.state_bytes() as f64 / args.timed_n() as f64
+        "state_bytes_per_particle {:.0} ({:.0} before the timed steps: lists grow with the contacts)",
+        sim.state_bytes() as f64 / args.timed_n() as f64,
+        state_before as f64 / args.timed_n() as f64
     );
     println!(
         "peak_rss_bytes_per_particle {:.0} (peak {:.1} MiB, {:.1} MiB before building)",
