@@ -5,6 +5,7 @@
 use super::checks::{
     check_no_overlaps, check_polygon, check_region, check_shape_capacity, finite3, positive,
 };
+use super::limits::{self, LoadOptions};
 use super::shapes::ShapeTable;
 use super::{Model, ModelWall, ParticleInit, StillRule};
 use crate::error::SceneError;
@@ -16,7 +17,13 @@ use crate::scene::{ParticleSource, Scene, Sink, Vec3, WallShape};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
-pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
+pub(super) fn build(
+    scene: &Scene,
+    file: &str,
+    options: &LoadOptions,
+) -> Result<Model, SceneError> {
+    // Before anything is generated: the particles must fit the machine.
+    limits::check_particle_count(scene, options)?;
     if let Some(dt) = scene.time_step {
         positive(
             "time_step",
@@ -211,7 +218,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     );
     let gravity = Vector3::from(scene.gravity);
     let mut particles = Vec::new();
-    let mut shapes = ShapeTable::default();
+    let mut shapes = ShapeTable::with_options(options.clone());
     // Shape files are found relative to the scene file.
     let dir = Path::new(file).parent().unwrap_or(Path::new("."));
     for (place, source) in &sources {
@@ -235,6 +242,12 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         (None, Some(dt)) => dt,
         (None, None) => unreachable!("choose refuses a missing step without particles"),
     };
+    let end = if scene.time_step.is_some() {
+        "end_time / time_step"
+    } else {
+        "end_time"
+    };
+    limits::check_run_length(end, scene.end_time, time_step, particles.len())?;
     let warnings = report.iter().filter_map(|r| r.warning()).collect();
     if let Some(r) = &scene.limits.domain {
         if !finite3(&r.min) || !finite3(&r.max) || (0..3).any(|k| r.max[k] <= r.min[k]) {
@@ -356,6 +369,12 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
             }]
         }
         WallShape::Polygon { vertices } => {
+            limits::check_list_size(
+                &format!("{name}.shape.vertices"),
+                vertices.len(),
+                limits::MAX_MESH_TRIANGLES,
+                "vertices",
+            )?;
             let vs = vecs(vertices);
             check_polygon(&format!("{name}.shape.vertices"), &vs)?;
             vec![WallElement::polygon(vs).expect("checked")]
@@ -364,6 +383,18 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
             vertices,
             triangles,
         } => {
+            limits::check_list_size(
+                &format!("{name}.shape.triangles"),
+                triangles.len(),
+                limits::MAX_MESH_TRIANGLES,
+                "triangles",
+            )?;
+            limits::check_list_size(
+                &format!("{name}.shape.vertices"),
+                vertices.len(),
+                3 * limits::MAX_MESH_TRIANGLES,
+                "vertices",
+            )?;
             let vs = vecs(vertices);
             if triangles.is_empty() {
                 return Err(SceneError::new(
@@ -440,6 +471,12 @@ pub(super) fn add_particles(
     let shape_id = shapes.index_of(shape, place, dir)?;
     let resolved = shapes.shapes[shape_id as usize].clone();
     let r = resolved.bounding_radius();
+    let radius_place = match shape {
+        crate::scene::Shape::Sphere { .. } => format!("{place}.shape.radius"),
+        crate::scene::Shape::Platonic { .. } => format!("{place}.shape.size"),
+        _ => format!("{place}.shape"),
+    };
+    limits::check_radius(&radius_place, r)?;
     // Generated polyhedra get random orientations (a packing of aligned
     // polyhedra is not what a fill gives); spheres keep the identity.
     let mut turns = crate::rng::SplitMix64::new(seed ^ 0x005E_ED0F_0A1E_17A7);
@@ -542,6 +579,8 @@ pub(super) fn add_particles(
                     "give a speed in m/s, e.g. 0.1",
                 ));
             }
+            let spacing = 2.0 * r * (1.0 + gap);
+            limits::check_region_scale(place, &radius_place, r, region, Some(spacing))?;
             let placed = generate::lattice(
                 *count,
                 r,
@@ -573,6 +612,7 @@ pub(super) fn add_particles(
             let _ = shape;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
+            limits::check_region_scale(place, &radius_place, r, region, None)?;
             let placed = generate::random(*count, r, region, *seed, walls).map_err(|n| {
                 SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
             })?;

@@ -8,12 +8,14 @@
 mod build;
 mod checks;
 pub mod guards;
+pub mod limits;
 mod plan;
 pub mod shapes;
 pub mod time_step;
 
 pub use checks::START_OVERLAP_TOLERANCE;
 pub use guards::Guards;
+pub use limits::LoadOptions;
 pub use plan::{plan, rotation_matters, Choice};
 pub use time_step::{TimeStepReport, MIN_STEPS_PER_CONTACT};
 
@@ -98,28 +100,53 @@ pub struct StillRule {
 }
 
 impl Model {
-    /// Reads and checks a scene file.
+    /// Reads and checks a scene file (shape files must lie in its folder
+    /// unless `DEM_ALLOW_OUTSIDE_PATHS=1`: [`LoadOptions::from_env`]).
     pub fn load(path: &Path) -> Result<Model, SceneError> {
+        Self::load_with(path, &LoadOptions::from_env())
+    }
+
+    /// Reads and checks a scene file under `options`. The file must be a
+    /// regular file of at most `limits::MAX_FILE_BYTES`, checked before it is read.
+    pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Model, SceneError> {
         let file = path.display().to_string();
+        limits::check_regular_file(path, "scene file").map_err(|(problem, fix)| {
+            SceneError::new("the file", problem, fix).in_file(&file)
+        })?;
         let text = std::fs::read_to_string(path).map_err(|e| {
             SceneError::new(
                 "the file",
-                format!("cannot be read: {e}"),
-                "check the path and permissions",
+                format!("cannot be read as text: {e}"),
+                "check the path and permissions, and that it is a UTF-8 text file",
             )
             .in_file(&file)
         })?;
-        Self::parse(&text, &file)
+        Self::parse_with(&text, &file, options)
     }
 
-    /// Parses and checks scene text; `file` names it in messages.
+    /// Parses and checks scene text; `file` names it in messages (and its
+    /// folder is where shape files are found).
     pub fn parse(text: &str, file: &str) -> Result<Model, SceneError> {
+        Self::parse_with(text, file, &LoadOptions::from_env())
+    }
+
+    /// [`Model::parse`] under `options`.
+    pub fn parse_with(text: &str, file: &str, options: &LoadOptions) -> Result<Model, SceneError> {
         let scene = Scene::from_ron(text, file)?;
-        Self::from_scene(&scene, file)
+        Self::from_scene_with(&scene, file, options)
     }
 
     pub fn from_scene(scene: &Scene, file: &str) -> Result<Model, SceneError> {
-        build::build(scene, file).map_err(|e| e.in_file(file))
+        Self::from_scene_with(scene, file, &LoadOptions::from_env())
+    }
+
+    /// [`Model::from_scene`] under `options`.
+    pub fn from_scene_with(
+        scene: &Scene,
+        file: &str,
+        options: &LoadOptions,
+    ) -> Result<Model, SceneError> {
+        build::build(scene, file, options).map_err(|e| e.in_file(file))
     }
 
     /// Everything but the particle list: what a backend keeps (the particles

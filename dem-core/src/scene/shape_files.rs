@@ -32,6 +32,12 @@ pub fn load_points(path: &Path) -> Result<Vec<Vector3<f64>>, ShapeError> {
         Some("obj") => read_obj(path)?,
         _ => read_stl(path)?,
     };
+    if points.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(ShapeError::new(
+            format!("shape file `{shown}` has a vertex that is not a finite number"),
+            "export the shape again: every coordinate must be a finite number",
+        ));
+    }
     if points.is_empty() {
         return Err(ShapeError::new(
             format!("shape file `{shown}` has no vertices"),
