@@ -7,6 +7,7 @@ mod bench;
 mod chart;
 mod compare;
 mod discharge;
+mod fuzz;
 mod gate;
 mod pareto;
 mod run;
@@ -110,6 +111,10 @@ enum Command {
     /// step loop's count against data/perf/instructions.csv. Exit code 1 when a
     /// count grows by more than 3 %; `--update "why"` rewrites the baseline.
     Gate(gate::GateArgs),
+    /// Hostile input: mutated scenes (byte flips, truncations, splices, huge, tiny and
+    /// non-finite numbers, deep nesting) loaded under a time bound; fails on a panic,
+    /// an error without its place, or a hang, and writes the input out to replay.
+    Fuzz(fuzz::FuzzArgs),
 }
 
 fn main() -> ExitCode {
@@ -123,6 +128,7 @@ fn main() -> ExitCode {
         Command::Pareto(args) => pareto::pareto(args),
         Command::Workload(args) => workload::workload(args),
         Command::Gate(args) => gate::gate(args),
+        Command::Fuzz(args) => fuzz::fuzz(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -310,6 +310,12 @@ pub fn check_named_file(
     written: &str,
     options: &LoadOptions,
 ) -> Result<PathBuf, (String, String)> {
+    // A scene named without a folder ("scene.ron") is in the current one.
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
     let joined = dir.join(written);
     let real = joined.canonicalize().map_err(|e| {
         (
@@ -342,7 +348,7 @@ pub fn check_regular_file(path: &Path, what: &str) -> Result<(), (String, String
     let shown = path.display();
     let meta = std::fs::metadata(path).map_err(|e| {
         (
-            format!("cannot open {what} `{shown}`: {e}"),
+            format!("{what} `{shown}` cannot be read: {e}"),
             "check the path and that the file exists and is readable".to_string(),
         )
     })?;

@@ -1,0 +1,132 @@
+//! The corpus of bad scenes (data/bad-scenes, one minimal edit of a real scene
+//! each: syntax, types, every load check of docs/SCENES.md section 4, shapes,
+//! meshes, files, hostile sizes): each is refused by `Model::load` with the
+//! place, problem and fix its manifest (expected.ron) gives, and by
+//! `dem-validate run` with exit code 2 and the place on stderr, never a panic.
+
+use dem_core::Model;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+#[derive(Deserialize)]
+struct Expected {
+    file: String,
+    place: String,
+    problem: String,
+    fix: String,
+}
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/bad-scenes")
+}
+
+fn manifest() -> Vec<Expected> {
+    let text = std::fs::read_to_string(corpus().join("expected.ron")).unwrap();
+    ron::from_str(&text).unwrap()
+}
+
+/// What a message must never show: the contents of the files the corpus names
+/// (a system file, text passed off as a shape).
+const CONTENTS: &[&str] = &["root:", "not a shape", "not an stl"];
+
+#[test]
+fn the_manifest_lists_every_bad_scene_once_and_enough_of_them() {
+    let listed: Vec<String> = manifest().into_iter().map(|e| e.file).collect();
+    let mut on_disk: Vec<String> = std::fs::read_dir(corpus())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".ron") && n != "expected.ron")
+        .collect();
+    on_disk.sort();
+    assert_eq!(listed, on_disk);
+    assert!(listed.len() >= 50, "{} bad scenes", listed.len());
+}
+
+#[test]
+fn each_bad_scene_is_refused_at_its_place_with_its_fix() {
+    let mut wrong = Vec::new();
+    for e in manifest() {
+        let path = corpus().join(&e.file);
+        let loaded = std::panic::catch_unwind(|| Model::load(&path));
+        let err = match loaded {
+            Err(_) => {
+                wrong.push(format!("{}: panicked", e.file));
+                continue;
+            }
+            Ok(Ok(_)) => {
+                wrong.push(format!("{}: loaded", e.file));
+                continue;
+            }
+            Ok(Err(err)) => err,
+        };
+        let shown = err.to_string();
+        let fine = err.file.ends_with(&e.file)
+            && err.place.contains(&e.place)
+            && err.problem.contains(&e.problem)
+            && err.fix.contains(&e.fix)
+            && !CONTENTS.iter().any(|c| shown.contains(c));
+        if !fine {
+            wrong.push(format!(
+                "{}: expected place '{}', problem '{}', fix '{}'; got\n{shown}",
+                e.file, e.place, e.problem, e.fix
+            ));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn each_bad_scene_exits_with_code_2_and_its_place_from_the_command_line() {
+    let out = std::env::temp_dir().join(format!("dem-validate-bad-scenes-{}", std::process::id()));
+    let mut wrong = Vec::new();
+    for e in manifest() {
+        let o = Command::new(env!("CARGO_BIN_EXE_dem-validate"))
+            .args(["run", &e.file, "--quiet", "--out"])
+            .arg(&out)
+            .current_dir(corpus())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        let fine = o.status.code() == Some(2)
+            && stderr.starts_with("error: ")
+            && stderr.contains(&e.place)
+            && stderr.contains("fix: ")
+            && !stderr.contains("panicked")
+            && !stderr.contains("RUST_BACKTRACE");
+        if !fine {
+            wrong.push(format!("{}: exit {:?}\n{stderr}", e.file, o.status.code()));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn a_folder_or_a_missing_file_given_as_the_scene_is_refused_before_it_is_read() {
+    let e = Model::load(&corpus().join("files")).unwrap_err();
+    assert_eq!(e.place, "the file");
+    assert!(e.problem.contains("is a directory"), "{e}");
+    let e = Model::load(&corpus().join("no-such-scene.ron")).unwrap_err();
+    assert!(e.problem.contains("cannot be read"), "{e}");
+    if Path::new("/dev/zero").exists() {
+        let e = Model::load(Path::new("/dev/zero")).unwrap_err();
+        assert!(e.problem.contains("not a regular file"), "{e}");
+    }
+}
+
+#[test]
+fn a_shape_file_outside_the_folder_loads_when_allowed() {
+    // 79 names ../shapes/cube.obj: refused by default (the corpus), a model when allowed.
+    let path = corpus().join("79-shape-file-outside-folder.ron");
+    let options = dem_core::model::LoadOptions {
+        allow_outside_paths: true,
+        ..Default::default()
+    };
+    let model = Model::load_with(&path, &options).unwrap();
+    assert!(model.has_polyhedra());
+    // And a device is still refused: not a regular file.
+    let path = corpus().join("81-shape-file-device.ron");
+    let e = Model::load_with(&path, &options).unwrap_err();
+    assert!(e.problem.contains("not a regular file"), "{e}");
+}
