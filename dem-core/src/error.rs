@@ -3,6 +3,25 @@
 
 use std::fmt;
 
+/// A number as a message shows it: plainly in the range people write
+/// (`0.004`, `1600`), in exponent form outside it (`1e-300`, not Rust's `{}`
+/// of 300 digits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        let plain = v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&v.abs());
+        match (plain, f.precision()) {
+            (true, Some(p)) => write!(f, "{v:.p$}"),
+            (true, None) => write!(f, "{v}"),
+            (false, Some(p)) => write!(f, "{v:.p$e}"),
+            (false, None) => write!(f, "{v:e}"),
+        }
+    }
+}
+
 /// A scene that cannot be run as written.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneError {
@@ -244,10 +263,10 @@ impl RunError {
             problem: format!(
                 "particle {id} left the domain on the {sign}{name} side ({name} {} {:.4} m) at ({:.4}, {:.4}, {:.4}): {cause}",
                 if high { ">" } else { "<" },
-                side.at,
-                position[0],
-                position[1],
-                position[2]
+                Num(side.at),
+                Num(position[0]),
+                Num(position[1]),
+                Num(position[2])
             ),
             fix: format!(
                 "lower time_step (now {:e} s) or stiffen the wall; close the gap or put a sink where particles may leave; or set limits.domain to the box they may use",

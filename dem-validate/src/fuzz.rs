@@ -68,12 +68,50 @@ enum Outcome {
 /// and of the integer fields, and NaN and infinity in every spelling RON's
 /// lexer might read (most are refused as syntax, which is also fine).
 const HOSTILE_NUMBERS: &[&str] = &[
-    "0", "-0.0", "-1", "1e308", "-1e308", "1.7976931348623157e308", "1e-308", "5e-324",
-    "1e999", "-1e999", "1e-999", "-1e-999", "NaN", "nan", "-NaN", "+NaN", "inf", "-inf",
-    "+inf", "Inf", "infinity", "-infinity", "inf.0", "1e", "1e+", ".", "-", "+", "0x10",
-    "0b1", "1_000", "4294967295", "4294967296", "18446744073709551615", "18446744073709551616",
-    "9223372036854775808", "-9223372036854775809", "1e12", "4e9", "2000000", "1e-30", "1e300",
-    "1e-300", "0.000000000000000000000000000000000000001",
+    "0",
+    "-0.0",
+    "-1",
+    "1e308",
+    "-1e308",
+    "1.7976931348623157e308",
+    "1e-308",
+    "5e-324",
+    "1e999",
+    "-1e999",
+    "1e-999",
+    "-1e-999",
+    "NaN",
+    "nan",
+    "-NaN",
+    "+NaN",
+    "inf",
+    "-inf",
+    "+inf",
+    "Inf",
+    "infinity",
+    "-infinity",
+    "inf.0",
+    "1e",
+    "1e+",
+    ".",
+    "-",
+    "+",
+    "0x10",
+    "0b1",
+    "1_000",
+    "4294967295",
+    "4294967296",
+    "18446744073709551615",
+    "18446744073709551616",
+    "9223372036854775808",
+    "-9223372036854775809",
+    "1e12",
+    "4e9",
+    "2000000",
+    "1e-30",
+    "1e300",
+    "1e-300",
+    "0.000000000000000000000000000000000000001",
 ];
 
 pub fn fuzz(args: FuzzArgs) -> Result<(), Failure> {
@@ -85,7 +123,10 @@ pub fn fuzz(args: FuzzArgs) -> Result<(), Failure> {
     silence_panics();
     if let Some(path) = &args.replay {
         let text = std::fs::read(path).map_err(|e| {
-            Failure::BadInput(format!("{}: cannot read: {e}\n  fix: give a failing input written by fuzz", path.display()))
+            Failure::BadInput(format!(
+                "{}: cannot read: {e}\n  fix: give a failing input written by fuzz",
+                path.display()
+            ))
         })?;
         let seed = Seed {
             path: path.display().to_string(),
@@ -122,8 +163,12 @@ pub fn fuzz(args: FuzzArgs) -> Result<(), Failure> {
                 let mut tally = tally.lock().expect("no lane panics");
                 tally.add(&outcome, took);
                 if let Some(why) = failure {
-                    let written = write_failure(&args.failures, args.seed, i, &seeds[from].path, &text);
-                    tally.failures.push(format!("input {i} (from {}): {why}; written to {written}", seeds[from].path));
+                    let written =
+                        write_failure(&args.failures, args.seed, i, &seeds[from].path, &text);
+                    tally.failures.push(format!(
+                        "input {i} (from {}): {why}; written to {written}",
+                        seeds[from].path
+                    ));
                 }
             });
         }
@@ -186,11 +231,29 @@ fn judge(outcome: &Outcome) -> Option<String> {
         Outcome::Error(e) => {
             let located = !e.file.is_empty() && !e.place.is_empty();
             let worded = !e.problem.is_empty() && !e.fix.is_empty();
-            (!(located && worded)).then(|| format!("an error without its place or fix: {e:?}"))
+            if !(located && worded) {
+                return Some(format!("an error without its place or fix: {e:?}"));
+            }
+            // The parser's messages may quote the input itself; the checks' own never should.
+            let shown = e.to_string();
+            let checked = !e.place.starts_with("line ");
+            (checked && longest_digit_run(&shown) > MAX_DIGITS)
+                .then(|| format!("a number spelt out in more than {MAX_DIGITS} digits: {shown}"))
         }
         Outcome::Panic(msg) => Some(format!("panicked: {msg}")),
         Outcome::Slow(bound) => Some(format!("still loading after {} ms", bound.as_millis())),
     }
+}
+
+/// The most digits in a row a message may show: a u64 has 20; a number of
+/// 1e-300 written out in full (Rust's `{}` of an f64) has 300, and reads as nothing.
+const MAX_DIGITS: usize = 24;
+
+fn longest_digit_run(text: &str) -> usize {
+    text.split(|c: char| !c.is_ascii_digit())
+        .map(str::len)
+        .max()
+        .unwrap_or(0)
 }
 
 fn describe(outcome: &Outcome) -> String {
@@ -209,14 +272,18 @@ fn load(file: &str, text: &[u8], options: &LoadOptions, bound: Duration) -> Outc
     let (tx, rx) = mpsc::channel();
     let (file, text, options) = (file.to_string(), text.to_vec(), options.clone());
     let spawned = std::thread::Builder::new()
-        .name("fuzz-load".into())
+        .name(LOAD_THREAD.into())
         .spawn(move || {
             let text = String::from_utf8_lossy(&text);
             let result = std::panic::catch_unwind(|| Model::parse_with(&text, &file, &options));
             let outcome = match result {
                 Ok(Ok(_)) => Outcome::Model,
                 Ok(Err(e)) => Outcome::Error(e),
-                Err(_) => Outcome::Panic(LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default()),
+                Err(_) => Outcome::Panic(
+                    LAST_PANIC
+                        .with(|p| p.borrow_mut().take())
+                        .unwrap_or_default(),
+                ),
             };
             let _ = tx.send(outcome);
         });
@@ -233,13 +300,21 @@ thread_local! {
     static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
 }
 
-/// Panics are the fuzzer's findings, not noise: kept (message and place) for
-/// the report instead of printed.
+/// Panics of the loads are the fuzzer's findings, not noise: kept (message
+/// and place) for the report instead of printed. Any other thread's panic (a
+/// bug of the fuzzer itself) is printed as usual.
 fn silence_panics() {
-    std::panic::set_hook(Box::new(|info| {
-        LAST_PANIC.with(|p| *p.borrow_mut() = Some(info.to_string()));
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if std::thread::current().name() == Some(LOAD_THREAD) {
+            LAST_PANIC.with(|p| *p.borrow_mut() = Some(info.to_string()));
+        } else {
+            default(info);
+        }
     }));
 }
+
+const LOAD_THREAD: &str = "fuzz-load";
 
 fn read_seeds(from: &[PathBuf]) -> Result<Vec<Seed>, Failure> {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data");
@@ -319,7 +394,8 @@ fn flip_byte(rng: &mut SplitMix64, text: &mut [u8]) {
     text[at] = if rng.next_u64() % 2 == 0 {
         text[at] ^ (1 << below(rng, 8))
     } else {
-        b"()[]{},:\"'0.e-+ \n\\/"[below(rng, 20)]
+        let set = b"()[]{},:\"'0.e-+ \n\\/";
+        set[below(rng, set.len())]
     };
 }
 
@@ -331,7 +407,12 @@ fn truncate(rng: &mut SplitMix64, text: &mut Vec<u8>) {
 /// Line starts of `text`.
 fn lines(text: &[u8]) -> Vec<usize> {
     std::iter::once(0)
-        .chain(text.iter().enumerate().filter(|c| *c.1 == b'\n').map(|c| c.0 + 1))
+        .chain(
+            text.iter()
+                .enumerate()
+                .filter(|c| *c.1 == b'\n')
+                .map(|c| c.0 + 1),
+        )
         .filter(|&k| k < text.len())
         .collect()
 }
@@ -370,7 +451,11 @@ fn replace_number(rng: &mut SplitMix64, text: &mut Vec<u8>) {
             k += 1;
             continue;
         }
-        let start = if k > 0 && text[k - 1] == b'-' { k - 1 } else { k };
+        let start = if k > 0 && text[k - 1] == b'-' {
+            k - 1
+        } else {
+            k
+        };
         let mut end = k;
         while end < text.len()
             && (text[end].is_ascii_digit()
@@ -475,13 +560,20 @@ mod tests {
         assert!(judge(&Outcome::Error(SceneError::new("", "p", "f").in_file("a"))).is_some());
         assert!(judge(&Outcome::Error(SceneError::new("x", "p", "f").in_file("a"))).is_none());
         assert!(judge(&Outcome::Model).is_none());
+        let long = SceneError::new("x", format!("{} must be positive", 1e-300), "f").in_file("a");
+        assert!(judge(&Outcome::Error(long)).is_some());
     }
 
     #[test]
     fn deep_nesting_is_refused_with_a_place() {
         // Deep nesting beyond ron's recursion limit is refused with a place, not a stack overflow.
         let text = format!("Scene(name: {}", "[".repeat(10_000));
-        let outcome = load("deep.ron", text.as_bytes(), &LoadOptions::default(), Duration::from_secs(30));
+        let outcome = load(
+            "deep.ron",
+            text.as_bytes(),
+            &LoadOptions::default(),
+            Duration::from_secs(30),
+        );
         match outcome {
             Outcome::Error(e) => assert!(e.place.starts_with("line 1"), "{e}"),
             _ => panic!("{}", describe(&outcome)),

@@ -118,7 +118,7 @@ fn a_folder_or_a_missing_file_given_as_the_scene_is_refused_before_it_is_read() 
 #[test]
 fn a_shape_file_outside_the_folder_loads_when_allowed() {
     // 79 names ../shapes/cube.obj: refused by default (the corpus), a model when allowed.
-    let path = corpus().join("79-shape-file-outside-folder.ron");
+    let path = corpus().join("079-shape-file-outside-folder.ron");
     let options = dem_core::model::LoadOptions {
         allow_outside_paths: true,
         ..Default::default()
@@ -126,7 +126,7 @@ fn a_shape_file_outside_the_folder_loads_when_allowed() {
     let model = Model::load_with(&path, &options).unwrap();
     assert!(model.has_polyhedra());
     // And a device is still refused: not a regular file.
-    let path = corpus().join("81-shape-file-device.ron");
+    let path = corpus().join("081-shape-file-device.ron");
     let e = Model::load_with(&path, &options).unwrap_err();
     assert!(e.problem.contains("not a regular file"), "{e}");
 }

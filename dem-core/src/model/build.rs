@@ -8,7 +8,7 @@ use super::checks::{
 use super::limits::{self, LoadOptions};
 use super::shapes::ShapeTable;
 use super::{Model, ModelWall, ParticleInit, StillRule};
-use crate::error::SceneError;
+use crate::error::{Num, SceneError};
 use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;
 use crate::physics::material::{MaterialTable, Stiffness};
@@ -17,11 +17,7 @@ use crate::scene::{ParticleSource, Scene, Sink, Vec3, WallShape};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
-pub(super) fn build(
-    scene: &Scene,
-    file: &str,
-    options: &LoadOptions,
-) -> Result<Model, SceneError> {
+pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<Model, SceneError> {
     // Before anything is generated: the particles must fit the machine.
     limits::check_particle_count(scene, options)?;
     if let Some(dt) = scene.time_step {
@@ -74,7 +70,7 @@ pub(super) fn build(
         if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
             return Err(SceneError::new(
                 "contact.tangential.damping_ratio",
-                format!("{damping_ratio} must be zero or positive"),
+                format!("{} must be zero or positive", Num(damping_ratio)),
                 "C_t / C_n, e.g. 1.0",
             ));
         }
@@ -98,7 +94,7 @@ pub(super) fn build(
         if !(m.restitution > 0.0 && m.restitution <= 1.0) {
             return Err(SceneError::new(
                 at("restitution"),
-                format!("{} is outside (0, 1]", m.restitution),
+                format!("{} is outside (0, 1]", Num(m.restitution)),
                 "give a coefficient of restitution between 0 (exclusive) and 1, e.g. 0.4",
             ));
         }
@@ -110,7 +106,7 @@ pub(super) fn build(
             if !(v.is_finite() && v >= 0.0) {
                 return Err(SceneError::new(
                     at(field),
-                    format!("{v} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(v)),
                     "give a friction coefficient, e.g. 0.3",
                 ));
             }
@@ -346,7 +342,7 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
         if !(t.is_finite() && t >= 0.0) {
             return Err(SceneError::new(
                 format!("{name}.removed_at"),
-                format!("{t} is not a time"),
+                format!("{} is not a time", Num(t)),
                 "give the time in s at which the wall is taken away",
             ));
         }
@@ -568,14 +564,14 @@ pub(super) fn add_particles(
             if !(gap.is_finite() && *gap >= 0.0) {
                 return Err(SceneError::new(
                     format!("{place}.gap"),
-                    format!("{gap} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(*gap)),
                     "give the gap as a fraction of the diameter, e.g. 0.1",
                 ));
             }
             if !(random_speed.is_finite() && *random_speed >= 0.0) {
                 return Err(SceneError::new(
                     format!("{place}.random_speed"),
-                    format!("{random_speed} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(*random_speed)),
                     "give a speed in m/s, e.g. 0.1",
                 ));
             }

@@ -4,7 +4,7 @@
 //! (the time step has its own module, `time_step.rs`).
 
 use super::{ModelWall, ParticleInit};
-use crate::error::SceneError;
+use crate::error::{Num, SceneError};
 use crate::physics::geometry::{polygon_normal, WallElement};
 use crate::physics::narrow_phase::{contact, wall_contact};
 use crate::physics::shape::ParticleShape;
@@ -21,7 +21,7 @@ pub(super) fn positive(place: &str, v: f64, what: &str) -> Result<(), SceneError
     } else {
         Err(SceneError::new(
             place,
-            format!("{v} must be positive"),
+            format!("{} must be positive", Num(v)),
             what,
         ))
     }
@@ -134,7 +134,10 @@ pub(super) fn check_no_overlaps(
                         ),
                         format!(
                             "start overlapping by {:.3e} m at ({:.4}, {:.4}, {:.4})",
-                            overlap, p.position.x, p.position.y, p.position.z
+                            overlap,
+                            Num(p.position.x),
+                            Num(p.position.y),
+                            Num(p.position.z)
                         ),
                         "move them apart: particles must not touch at the start",
                     ));
@@ -159,7 +162,10 @@ pub(super) fn check_no_overlaps(
                         format!("particle {i} (in the order listed, generated ones included)"),
                         format!(
                             "{what} wall {} at ({:.4}, {:.4}, {:.4})",
-                            w.name, p.position.x, p.position.y, p.position.z
+                            w.name,
+                            Num(p.position.x),
+                            Num(p.position.y),
+                            Num(p.position.z)
                         ),
                         "move the particle inside the walls, clear of them by its radius",
                     ));

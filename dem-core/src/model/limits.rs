@@ -153,7 +153,11 @@ pub fn check_particle_count(scene: &Scene, options: &LoadOptions) -> Result<(), 
 
 /// "1.92e11 bytes (179 GiB)".
 fn bytes_in_words(b: u64) -> String {
-    format!("{:.3e} bytes ({:.1} GiB)", b as f64, b as f64 / (1u64 << 30) as f64)
+    format!(
+        "{:.3e} bytes ({:.1} GiB)",
+        b as f64,
+        b as f64 / (1u64 << 30) as f64
+    )
 }
 
 /// How long a run is: steps, and wall time at [`ESTIMATED_RATE`].
@@ -336,9 +340,8 @@ pub fn check_named_file(
             ));
         }
     }
-    check_regular_file(&real, "shape file").map_err(|(problem, fix)| {
-        (problem.replace(&real.display().to_string(), written), fix)
-    })?;
+    check_regular_file(&real, "shape file")
+        .map_err(|(problem, fix)| (problem.replace(&real.display().to_string(), written), fix))?;
     Ok(real)
 }
 
@@ -439,7 +442,10 @@ mod tests {
         };
         assert!(check_named_file(&inner, "../outside.obj", &loose).is_ok());
         let (problem, _) = check_named_file(&inner, "sub", &strict).unwrap_err();
-        assert!(problem.contains("a directory") && problem.contains("`sub`"), "{problem}");
+        assert!(
+            problem.contains("a directory") && problem.contains("`sub`"),
+            "{problem}"
+        );
         let (problem, _) = check_named_file(&inner, "none.obj", &strict).unwrap_err();
         assert!(problem.contains("none.obj"), "{problem}");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -110,9 +110,8 @@ impl Model {
     /// regular file of at most `limits::MAX_FILE_BYTES`, checked before it is read.
     pub fn load_with(path: &Path, options: &LoadOptions) -> Result<Model, SceneError> {
         let file = path.display().to_string();
-        limits::check_regular_file(path, "scene file").map_err(|(problem, fix)| {
-            SceneError::new("the file", problem, fix).in_file(&file)
-        })?;
+        limits::check_regular_file(path, "scene file")
+            .map_err(|(problem, fix)| SceneError::new("the file", problem, fix).in_file(&file))?;
         let text = std::fs::read_to_string(path).map_err(|e| {
             SceneError::new(
                 "the file",

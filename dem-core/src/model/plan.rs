@@ -110,7 +110,10 @@ pub fn plan(model: &Model) -> Vec<Choice> {
     let gates: Vec<String> = model
         .walls
         .iter()
-        .filter_map(|w| w.removed_at.map(|t| format!("{} at {t} s", w.name)))
+        .filter_map(|w| {
+            w.removed_at
+                .map(|t| format!("{} at {} s", w.name, crate::error::Num(t)))
+        })
         .collect();
     let elements: usize = model.walls.iter().map(|w| w.elements.len()).sum();
     out.push(choice(
@@ -138,9 +141,9 @@ pub fn plan(model: &Model) -> Vec<Choice> {
         Some(r) => format!(
             ", or once every particle is slower than {:.2e} m/s for {} s{}",
             r.speed,
-            r.duration,
+            crate::error::Num(r.duration),
             if r.after > 0.0 {
-                format!(" after {} s", r.after)
+                format!(" after {} s", crate::error::Num(r.after))
             } else {
                 String::new()
             }
@@ -149,7 +152,7 @@ pub fn plan(model: &Model) -> Vec<Choice> {
     };
     out.push(choice(
         "end",
-        format!("at {} s", model.end_time),
+        format!("at {} s", crate::error::Num(model.end_time)),
         &format!("or when every particle has left{still}"),
     ));
     out

@@ -2,7 +2,7 @@
 //! mass properties computed, shape files read), each distinct shape once.
 
 use super::limits::{self, LoadOptions};
-use crate::error::SceneError;
+use crate::error::{Num, SceneError};
 use crate::physics::polyhedron::{
     circumradius_for_equivalent_diameter, PolyhedronShape, ShapeError,
 };
@@ -36,7 +36,7 @@ pub fn resolve_with(
         } else {
             Err(SceneError::new(
                 format!("{place}.shape{field}"),
-                format!("{v} must be positive"),
+                format!("{} must be positive", Num(v)),
                 fix,
             ))
         }

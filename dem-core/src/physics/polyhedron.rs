@@ -336,7 +336,8 @@ fn check_input(points: &[Vector3<f64>]) -> Result<(), ShapeError> {
         let p = points[i];
         return Err(ShapeError::new(
             format!(
-                "vertex {i} is ({}, {}, {}), not a finite point",
+                // Debug, not Display: 1e-300 as 1e-300, not 300 digits.
+                "vertex {i} is ({:?}, {:?}, {:?}), not a finite point",
                 p.x, p.y, p.z
             ),
             format!("give vertex {i} three finite coordinates"),
@@ -528,7 +529,7 @@ fn check_all_corners(
         let Some(c) = corners.iter().position(|c| (c - p).norm() <= tol) else {
             return Err(ShapeError::new(
                 format!(
-                    "vertex {i} ({}, {}, {}) is not a corner of the convex hull: it lies inside it, or on one of its faces or edges",
+                    "vertex {i} ({:?}, {:?}, {:?}) is not a corner of the convex hull: it lies inside it, or on one of its faces or edges",
                     p.x, p.y, p.z
                 ),
                 format!("remove vertex {i} or move it outwards, or set `convex: false` to take the convex hull of the points"),

@@ -7,6 +7,7 @@
 //! z up; the outlet is the slot x in [(width - outlet)/2, (width + outlet)/2]
 //! at z = outlet_height, across the whole depth.
 
+use crate::error::Num;
 use crate::scene::{HopperSpec, ParticleSource, Region, Sink, Vec3, Wall, WallShape};
 
 /// What a hopper expands into.
@@ -41,7 +42,7 @@ impl HopperSpec {
             if !(v.is_finite() && v > 0.0) {
                 return Err((
                     field,
-                    format!("{v} must be a positive length in m"),
+                    format!("{} must be a positive length in m", Num(v)),
                     format!("give {field} in metres, e.g. the lab hopper's"),
                 ));
             }
@@ -49,7 +50,7 @@ impl HopperSpec {
         if !(self.half_angle_deg > 0.0 && self.half_angle_deg <= 90.0) {
             return Err((
                 "half_angle_deg",
-                format!("{} is outside (0, 90]", self.half_angle_deg),
+                format!("{} is outside (0, 90]", Num(self.half_angle_deg)),
                 "give the half-angle from the vertical in degrees: 30, 60 or 90 (flat floor)"
                     .into(),
             ));
@@ -59,7 +60,8 @@ impl HopperSpec {
                 "outlet_width",
                 format!(
                     "{} is not narrower than the hopper ({})",
-                    self.outlet_width, self.width
+                    Num(self.outlet_width),
+                    Num(self.width)
                 ),
                 "make the outlet narrower than the width".into(),
             ));
@@ -67,7 +69,7 @@ impl HopperSpec {
         if !(self.gate_open_time.is_finite() && self.gate_open_time >= 0.0) {
             return Err((
                 "gate_open_time",
-                format!("{} is not a time", self.gate_open_time),
+                format!("{} is not a time", Num(self.gate_open_time)),
                 "give the gate opening time in s, after the fill has settled".into(),
             ));
         }
@@ -141,6 +143,7 @@ impl HopperSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Num;
     use crate::scene::{HopperFill, Shape};
 
     fn spec(beta: f64) -> HopperSpec {
