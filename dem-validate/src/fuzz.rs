@@ -391,7 +391,7 @@ fn flip_byte(rng: &mut SplitMix64, text: &mut [u8]) {
         return;
     }
     let at = below(rng, text.len());
-    text[at] = if rng.next_u64() % 2 == 0 {
+    text[at] = if rng.next_u64().is_multiple_of(2) {
         text[at] ^ (1 << below(rng, 8))
     } else {
         let set = b"()[]{},:\"'0.e-+ \n\\/";
@@ -433,7 +433,7 @@ fn splice_line(rng: &mut SplitMix64, text: &mut Vec<u8>, other: &[u8]) {
     }
     let piece = other[line_at(other, theirs[below(rng, theirs.len())])].to_vec();
     let target = line_at(text, ours[below(rng, ours.len())]);
-    if rng.next_u64() % 2 == 0 {
+    if rng.next_u64().is_multiple_of(2) {
         text.splice(target, piece);
     } else {
         text.splice(target.start..target.start, piece);
@@ -482,7 +482,7 @@ fn nest(rng: &mut SplitMix64, text: &mut Vec<u8>) {
     let (open, close) = [(b'[', b']'), (b'(', b')'), (b'{', b'}')][below(rng, 3)];
     let at = below(rng, text.len() + 1);
     let mut piece = vec![open; depth];
-    if rng.next_u64() % 2 == 0 {
+    if rng.next_u64().is_multiple_of(2) {
         piece.extend(std::iter::repeat_n(close, depth));
     }
     text.splice(at..at, piece);

@@ -215,6 +215,13 @@ fn drive(
         )
         .expect("valid template"),
     );
+    // The load refused an endless end_time; --until is checked here. A long run says so.
+    let until = ["end_time", "--until"][args.until.is_some() as usize];
+    let length = dem_core::model::limits::check_run_length(until, model.end_time, dt, n0)
+        .map_err(|e| e.in_file(&model.source))?;
+    if let Some(note) = dem_core::model::limits::long_run_note(&length) {
+        eprintln!("{note}");
+    }
     eprintln!(
         "running '{}' ({} particles, {} s) on {} into {}",
         model.name,

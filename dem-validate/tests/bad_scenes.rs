@@ -130,3 +130,36 @@ fn a_shape_file_outside_the_folder_loads_when_allowed() {
     let e = Model::load_with(&path, &options).unwrap_err();
     assert!(e.problem.contains("not a regular file"), "{e}");
 }
+
+#[test]
+fn a_long_run_prints_its_estimate_and_an_endless_until_is_refused() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/scenes/single-bounce.ron");
+    let out = std::env::temp_dir().join(format!("dem-validate-long-run-{}", std::process::id()));
+    let run = |until: &str| {
+        Command::new(env!("CARGO_BIN_EXE_dem-validate"))
+            .arg("run")
+            .arg(&scene)
+            .args(["--quiet", "--until", until, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    // 1e300 s at 1e-6 s: 1e306 steps, refused before a step is taken.
+    let o = run("1e300");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--until: ") && stderr.contains("1.000e306 steps"),
+        "{stderr}"
+    );
+    // 1e5 s: 1e11 steps of one bead, 3.3e4 s at 3e6 particle-steps/s: the estimate is
+    // printed, and the bead, at rest after about 0.3 s, ends the run long before.
+    let o = run("1e5");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("this run takes 1.000e11 steps of 1 particles: about 9.3 h"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

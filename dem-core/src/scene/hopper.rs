@@ -143,7 +143,6 @@ impl HopperSpec {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::error::Num;
     use crate::scene::{HopperFill, Shape};
 
     fn spec(beta: f64) -> HopperSpec {
