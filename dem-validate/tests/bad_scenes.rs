@@ -163,3 +163,95 @@ fn a_long_run_prints_its_estimate_and_an_endless_until_is_refused() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A place as the corpus meets it, in the words of docs/SCENES.md's tables:
+/// indices as `[i]`, material names as `('name')`, wall names as `'name'`.
+fn general(place: &str) -> String {
+    let mut out = String::new();
+    let mut chars = place.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '[' if chars.peek().is_some_and(|d| d.is_ascii_digit()) => {
+                while chars.next_if(|d| d.is_ascii_digit()).is_some() {}
+                out.push_str("[i");
+            }
+            '\'' => {
+                for d in chars.by_ref() {
+                    if d == '\'' {
+                        break;
+                    }
+                }
+                out.push_str("'name'");
+            }
+            _ => out.push(c),
+        }
+    }
+    let out = out
+        .replace("[k]", "[i]")
+        .replace("[t]", "[i]")
+        .replace("line L, column C", "line ");
+    match out.split_whitespace().collect::<Vec<_>>().as_slice() {
+        ["particles", a, "and", b, ..] if a.parse::<u32>().is_ok() && b.parse::<u32>().is_ok() => {
+            "particles i and j".into()
+        }
+        ["particle", a, ..] if a.parse::<u32>().is_ok() => "particle i".into(),
+        _ => out,
+    }
+}
+
+/// The places the rows of docs/SCENES.md section 4 name (their first column,
+/// before any parenthesis; `.field` read against the row's first place).
+fn documented_places() -> Vec<String> {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/SCENES.md"))
+            .unwrap();
+    let section = doc
+        .split("## 4.")
+        .nth(1)
+        .unwrap()
+        .split("## 5.")
+        .next()
+        .unwrap();
+    let mut places = Vec::new();
+    for row in section.lines().filter(|l| l.starts_with("| `")) {
+        let cell = row.split('|').nth(1).unwrap();
+        // A note in parentheses ends the places, but not a material's `('name')`.
+        let cut = cell
+            .match_indices(" (")
+            .find(|(k, _)| !cell[k + 2..].starts_with('\''));
+        let cell = cut.map_or(cell, |(k, _)| &cell[..k]);
+        let tokens: Vec<&str> = cell.split('`').skip(1).step_by(2).collect();
+        let first = tokens[0];
+        for t in &tokens {
+            if t.starts_with("...") {
+                continue;
+            }
+            let full = match t.strip_prefix('.') {
+                Some(rel) => {
+                    let parts: Vec<&str> = first.split('.').collect();
+                    let keep = parts.len() - rel.split('.').count();
+                    format!("{}.{rel}", parts[..keep].join("."))
+                }
+                None => t.to_string(),
+            };
+            places.push(general(&full));
+        }
+    }
+    places
+}
+
+#[test]
+fn every_place_of_the_load_checks_has_a_bad_scene() {
+    let covered: Vec<String> = manifest().iter().map(|e| general(&e.place)).collect();
+    let documented = documented_places();
+    assert!(documented.len() > 50, "{documented:?}");
+    let missing: Vec<&String> = documented
+        .iter()
+        .filter(|d| {
+            !covered
+                .iter()
+                .any(|c| c == *d || c.starts_with(&format!("{d}[")))
+        })
+        .collect();
+    assert!(missing.is_empty(), "no bad scene for {missing:?}");
+}
