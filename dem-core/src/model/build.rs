@@ -609,6 +609,7 @@ pub(super) fn add_particles(
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
             limits::check_region_scale(place, &radius_place, r, region, None)?;
+            limits::check_random_fraction(place, *count, r, region)?;
             let placed = generate::random(*count, r, region, *seed, walls).map_err(|n| {
                 SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
             })?;

@@ -293,6 +293,42 @@ pub fn check_region_scale(
     Ok(())
 }
 
+/// Random sequential addition of equal spheres jams at a solid fraction of
+/// 0.384 in three dimensions (Torquato, Uche & Stillinger, Phys. Rev. E 74,
+/// 061308, 2006), less beside walls: a `Random` source asking for more of its
+/// region can never be placed, and would search 200 tries a particle to find so.
+/// Checked from [`RANDOM_CHECKED_FROM`] particles: a few may fill a small box
+/// beyond it (one sphere in a cube of its diameter fills 52 %), and a few are
+/// quick to search anyway.
+pub const RANDOM_JAMMING_FRACTION: f64 = 0.384;
+pub const RANDOM_CHECKED_FROM: usize = 1000;
+
+/// A `Random` source's bounding spheres must fill less of its region than
+/// random placement can reach.
+pub fn check_random_fraction(
+    place: &str,
+    count: usize,
+    radius: f64,
+    region: &Region,
+) -> Result<(), SceneError> {
+    let volume: f64 = (0..3).map(|k| region.max[k] - region.min[k]).product();
+    let fraction = count as f64 * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3) / volume;
+    if count >= RANDOM_CHECKED_FROM && fraction > RANDOM_JAMMING_FRACTION {
+        return Err(SceneError::new(
+            format!("{place}.count"),
+            format!(
+                "{count} particles of bounding radius {radius:.3e} m would fill {:.0} % of the region, and random placement jams near 38 % solids",
+                100.0 * fraction
+            ),
+            format!(
+                "enlarge the region, lower the count to below {:.0}, or use Lattice",
+                RANDOM_JAMMING_FRACTION * count as f64 / fraction
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// A list the scene writes out must not be larger than `max` (`what`: "triangles").
 pub fn check_list_size(place: &str, len: usize, max: usize, what: &str) -> Result<(), SceneError> {
     if len > max {
@@ -422,6 +458,25 @@ mod tests {
         assert_eq!(e.place, "p.r");
         let e = check_region_scale("p", "p.r", 1e-6, &region, Some(2.4e-6)).unwrap_err();
         assert_eq!(e.place, "p.region");
+    }
+
+    #[test]
+    fn random_placement_is_refused_beyond_its_jamming_fraction() {
+        // A 0.1 m cube holds 1e-3 m^3; 8 mm beads of 2.68e-7 m^3: 38.4 % is 1432 beads.
+        let region = Region {
+            min: [0.0; 3],
+            max: [0.1; 3],
+        };
+        assert!(check_random_fraction("p", 1400, 0.004, &region).is_ok());
+        let e = check_random_fraction("p", 1500, 0.004, &region).unwrap_err();
+        assert_eq!(e.place, "p.count");
+        assert!(e.problem.contains("40 %") && e.fix.contains("below 1432"), "{e}");
+        // A few particles may fill a small box beyond it: one bead in a cube of 8 mm.
+        let cube = Region {
+            min: [0.0; 3],
+            max: [0.008; 3],
+        };
+        assert!(check_random_fraction("p", 1, 0.004, &cube).is_ok());
     }
 
     #[test]
