@@ -470,7 +470,10 @@ mod tests {
         assert!(check_random_fraction("p", 1400, 0.004, &region).is_ok());
         let e = check_random_fraction("p", 1500, 0.004, &region).unwrap_err();
         assert_eq!(e.place, "p.count");
-        assert!(e.problem.contains("40 %") && e.fix.contains("below 1432"), "{e}");
+        assert!(
+            e.problem.contains("40 %") && e.fix.contains("below 1432"),
+            "{e}"
+        );
         // A few particles may fill a small box beyond it: one bead in a cube of 8 mm.
         let cube = Region {
             min: [0.0; 3],
