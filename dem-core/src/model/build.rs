@@ -541,6 +541,11 @@ pub(super) fn add_particles(
                     "give a unit quaternion (w, x, y, z), e.g. (1, 0, 0, 0)",
                 ));
             }
+            let at = crate::scene::Region {
+                min: *position,
+                max: *position,
+            };
+            limits::check_region_scale(place, &radius_place, r, &at, None)?;
             push(
                 m,
                 Vector3::from(*position),

@@ -272,10 +272,10 @@ pub fn check_region_scale(
         return Err(SceneError::new(
             radius_place,
             format!(
-                "the bounding radius {radius:e} m is {:.1e} of the region it fills ({far:.3e} m across or from the origin): positions cannot resolve such a particle there",
+                "the bounding radius {radius:e} m is {:.1e} of the scale of where it is placed ({far:.3e} m: its region's size or distance from the origin): positions cannot resolve such a particle there",
                 radius / far
             ),
-            format!("give the size in m, at least {:.1e} m for this region, or a region near the origin of the particles' scale", MIN_RADIUS_OF_REGION * far),
+            format!("give the size in m, at least {:.1e} m there, or place the particles nearer the origin", MIN_RADIUS_OF_REGION * far),
         ));
     }
     if let Some(spacing) = lattice_spacing {
