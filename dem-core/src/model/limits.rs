@@ -350,14 +350,15 @@ pub fn check_named_file(
     written: &str,
     options: &LoadOptions,
 ) -> Result<PathBuf, (String, String)> {
+    // Shown as the scene's folder joined with the path as written.
+    let joined = dir.join(written);
     // A scene named without a folder ("scene.ron") is in the current one.
     let dir = if dir.as_os_str().is_empty() {
         Path::new(".")
     } else {
         dir
     };
-    let joined = dir.join(written);
-    let real = joined.canonicalize().map_err(|e| {
+    let real = dir.join(written).canonicalize().map_err(|e| {
         (
             format!("cannot open shape file `{}`: {e}", joined.display()),
             "check the path (relative to the scene file) and that the file exists and is readable"
