@@ -5,9 +5,10 @@
 use super::checks::{
     check_no_overlaps, check_polygon, check_region, check_shape_capacity, finite3, positive,
 };
+use super::limits::{self, LoadOptions};
 use super::shapes::ShapeTable;
 use super::{Model, ModelWall, ParticleInit, StillRule};
-use crate::error::SceneError;
+use crate::error::{Num, SceneError};
 use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;
 use crate::physics::material::{MaterialTable, Stiffness};
@@ -16,7 +17,9 @@ use crate::scene::{ParticleSource, Scene, Sink, Vec3, WallShape};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
-pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
+pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<Model, SceneError> {
+    // Before anything is generated: the particles must fit the machine.
+    limits::check_particle_count(scene, options)?;
     if let Some(dt) = scene.time_step {
         positive(
             "time_step",
@@ -67,7 +70,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         if !(damping_ratio.is_finite() && damping_ratio >= 0.0) {
             return Err(SceneError::new(
                 "contact.tangential.damping_ratio",
-                format!("{damping_ratio} must be zero or positive"),
+                format!("{} must be zero or positive", Num(damping_ratio)),
                 "C_t / C_n, e.g. 1.0",
             ));
         }
@@ -91,7 +94,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         if !(m.restitution > 0.0 && m.restitution <= 1.0) {
             return Err(SceneError::new(
                 at("restitution"),
-                format!("{} is outside (0, 1]", m.restitution),
+                format!("{} is outside (0, 1]", Num(m.restitution)),
                 "give a coefficient of restitution between 0 (exclusive) and 1, e.g. 0.4",
             ));
         }
@@ -103,7 +106,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(SceneError::new(
                     at(field),
-                    format!("{v} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(v)),
                     "give a friction coefficient, e.g. 0.3",
                 ));
             }
@@ -211,7 +214,7 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
     );
     let gravity = Vector3::from(scene.gravity);
     let mut particles = Vec::new();
-    let mut shapes = ShapeTable::default();
+    let mut shapes = ShapeTable::with_options(options.clone());
     // Shape files are found relative to the scene file.
     let dir = Path::new(file).parent().unwrap_or(Path::new("."));
     for (place, source) in &sources {
@@ -235,6 +238,12 @@ pub(super) fn build(scene: &Scene, file: &str) -> Result<Model, SceneError> {
         (None, Some(dt)) => dt,
         (None, None) => unreachable!("choose refuses a missing step without particles"),
     };
+    let end = if scene.time_step.is_some() {
+        "end_time / time_step"
+    } else {
+        "end_time"
+    };
+    limits::check_run_length(end, scene.end_time, time_step, particles.len())?;
     let warnings = report.iter().filter_map(|r| r.warning()).collect();
     if let Some(r) = &scene.limits.domain {
         if !finite3(&r.min) || !finite3(&r.max) || (0..3).any(|k| r.max[k] <= r.min[k]) {
@@ -333,7 +342,7 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
         if !(t.is_finite() && t >= 0.0) {
             return Err(SceneError::new(
                 format!("{name}.removed_at"),
-                format!("{t} is not a time"),
+                format!("{} is not a time", Num(t)),
                 "give the time in s at which the wall is taken away",
             ));
         }
@@ -356,6 +365,12 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
             }]
         }
         WallShape::Polygon { vertices } => {
+            limits::check_list_size(
+                &format!("{name}.shape.vertices"),
+                vertices.len(),
+                limits::MAX_MESH_TRIANGLES,
+                "vertices",
+            )?;
             let vs = vecs(vertices);
             check_polygon(&format!("{name}.shape.vertices"), &vs)?;
             vec![WallElement::polygon(vs).expect("checked")]
@@ -364,6 +379,18 @@ pub(super) fn build_wall(place: &str, w: &crate::scene::Wall) -> Result<ModelWal
             vertices,
             triangles,
         } => {
+            limits::check_list_size(
+                &format!("{name}.shape.triangles"),
+                triangles.len(),
+                limits::MAX_MESH_TRIANGLES,
+                "triangles",
+            )?;
+            limits::check_list_size(
+                &format!("{name}.shape.vertices"),
+                vertices.len(),
+                3 * limits::MAX_MESH_TRIANGLES,
+                "vertices",
+            )?;
             let vs = vecs(vertices);
             if triangles.is_empty() {
                 return Err(SceneError::new(
@@ -440,6 +467,12 @@ pub(super) fn add_particles(
     let shape_id = shapes.index_of(shape, place, dir)?;
     let resolved = shapes.shapes[shape_id as usize].clone();
     let r = resolved.bounding_radius();
+    let radius_place = match shape {
+        crate::scene::Shape::Sphere { .. } => format!("{place}.shape.radius"),
+        crate::scene::Shape::Platonic { .. } => format!("{place}.shape.size"),
+        _ => format!("{place}.shape"),
+    };
+    limits::check_radius(&radius_place, r)?;
     // Generated polyhedra get random orientations (a packing of aligned
     // polyhedra is not what a fill gives); spheres keep the identity.
     let mut turns = crate::rng::SplitMix64::new(seed ^ 0x005E_ED0F_0A1E_17A7);
@@ -508,6 +541,11 @@ pub(super) fn add_particles(
                     "give a unit quaternion (w, x, y, z), e.g. (1, 0, 0, 0)",
                 ));
             }
+            let at = crate::scene::Region {
+                min: *position,
+                max: *position,
+            };
+            limits::check_region_scale(place, &radius_place, r, &at, None)?;
             push(
                 m,
                 Vector3::from(*position),
@@ -531,17 +569,19 @@ pub(super) fn add_particles(
             if !(gap.is_finite() && *gap >= 0.0) {
                 return Err(SceneError::new(
                     format!("{place}.gap"),
-                    format!("{gap} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(*gap)),
                     "give the gap as a fraction of the diameter, e.g. 0.1",
                 ));
             }
             if !(random_speed.is_finite() && *random_speed >= 0.0) {
                 return Err(SceneError::new(
                     format!("{place}.random_speed"),
-                    format!("{random_speed} must be zero or positive"),
+                    format!("{} must be zero or positive", Num(*random_speed)),
                     "give a speed in m/s, e.g. 0.1",
                 ));
             }
+            let spacing = 2.0 * r * (1.0 + gap);
+            limits::check_region_scale(place, &radius_place, r, region, Some(spacing))?;
             let placed = generate::lattice(
                 *count,
                 r,
@@ -573,6 +613,8 @@ pub(super) fn add_particles(
             let _ = shape;
             let m = material_index(place, material, materials)?;
             check_region(place, region)?;
+            limits::check_region_scale(place, &radius_place, r, region, None)?;
+            limits::check_random_fraction(place, *count, r, region)?;
             let placed = generate::random(*count, r, region, *seed, walls).map_err(|n| {
                 SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
             })?;

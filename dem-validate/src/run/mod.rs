@@ -163,6 +163,19 @@ fn start(args: &RunArgs) -> Result<Prepared, Failure> {
     if let Some(t) = args.until {
         model.end_time = t;
     }
+    // The load refused an endless end_time; --until is checked here, before any
+    // file is touched. A long run says so.
+    let until = ["end_time", "--until"][args.until.is_some() as usize];
+    let length = dem_core::model::limits::check_run_length(
+        until,
+        model.end_time,
+        model.time_step,
+        model.particles.len(),
+    )
+    .map_err(|e| e.in_file(&model.source))?;
+    if let Some(note) = dem_core::model::limits::long_run_note(&length) {
+        eprintln!("{note}");
+    }
     if !(args.skin.is_finite() && args.skin >= 0.0) {
         return Err(Failure::BadInput(format!(
             "--skin {}: give a fraction of the diameter, e.g. 0.1",
