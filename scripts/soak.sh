@@ -6,6 +6,7 @@
 # sampled every few seconds: once the bed is built it may grow only with its
 # neighbour lists (the tiled copies compact where they meet, so the contacts and the
 # lists grow; the bench prints the state's bytes before and after the steps).
+# SKIN=0.02 makes the bed rebuild its lists often (the allocator then shows whether it plateaus).
 # Usage: scripts/soak.sh [RUNS] [STEPS] [main|bed|both]   (docs/RELIABILITY.md has the figures)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -45,7 +46,7 @@ fi
 [ "$part" = main ] && exit 0
 
 echo "== about a million spheres, $steps steps, resident memory every 5 s"
-"$ours" bench --n 20000 --tile 7 --warmup 10 --steps "$steps" --bed-cache "$beds" > "$work/bed.txt" 2>&1 &
+"$ours" bench --n 20000 --tile 7 --warmup 10 --steps "$steps" --skin "${SKIN:-0.1}" --bed-cache "$beds" > "$work/bed.txt" 2>&1 &
 pid=$!
 t0=$(date +%s)
 while kill -0 "$pid" 2>/dev/null; do

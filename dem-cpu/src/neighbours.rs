@@ -108,6 +108,9 @@ impl<R: Real> NeighbourList<R> {
             return;
         }
         let skin = self.skin;
+        // The old lists go before the new are built: a large run never holds both.
+        self.particles = Rows::default();
+        self.walls = Rows::default();
         let grid = Grid::new(particles, skin);
         self.particles = Rows::build(
             n,

@@ -103,6 +103,8 @@ impl<R: Real> PairBuffer<R> {
             "fewer than 2^31 listed pairs"
         );
         let pairs = &self.pairs;
+        // Freed first: a large run never holds the old and the new.
+        self.row_slots = Vec::new();
         self.row_slots = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
