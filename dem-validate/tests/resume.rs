@@ -105,20 +105,16 @@ fn assert_same_run(straight: &Path, resumed: &Path, what: &str) {
 }
 
 /// Kills the run with SIGKILL at random moments and resumes it each time,
-/// until it finishes; returns how many kills fell while it ran.
-fn kill_and_resume(scene: &Path, out: &Path, extra: &[&str], seed: u64) -> usize {
-    kill_and_resume_after(scene, out, extra, seed, (40, 200))
-}
-
-/// As `kill_and_resume`, each kill a random number of milliseconds in
-/// `delay` after its start.
-fn kill_and_resume_after(
-    scene: &Path,
-    out: &Path,
-    extra: &[&str],
-    seed: u64,
-    delay: (u64, u64),
-) -> usize {
+/// until it finishes; returns how many kills fell while it ran. Each kill
+/// comes between a twentieth and a quarter of `whole` (the uninterrupted
+/// run's wall time) after its start, so that at least three fall before the
+/// run can finish, on a slow machine or a fast one.
+fn kill_and_resume(scene: &Path, out: &Path, extra: &[&str], seed: u64, whole: Duration) -> usize {
+    let whole = whole.as_millis() as u64;
+    let delay = (
+        30 + whole / 20,
+        (whole / 4).saturating_sub(whole / 20).max(1),
+    );
     let mut rng = SplitMix64::new(seed);
     let (scene, out_s) = (scene.to_str().unwrap(), out.to_str().unwrap());
     let mut fresh: Vec<&str> = vec![
@@ -136,7 +132,7 @@ fn kill_and_resume_after(
         let has_checkpoint =
             out.join("checkpoint.dem").exists() || out.join("checkpoint.prev.dem").exists();
         let args: &[&str] = if has_checkpoint { &resume } else { &fresh };
-        if attempt >= 8 {
+        if attempt >= 10 {
             // Enough kills: let it finish.
             assert!(run(args).status.success(), "the last resume failed");
             eprintln!(
@@ -166,10 +162,11 @@ fn kill_and_resume_after(
             return kills;
         }
     }
-    unreachable!("the loop returns by attempt 8")
+    unreachable!("the loop returns by attempt 10")
 }
 
-fn straight_run(dir: &Path, scene: &Path, extra: &[&str]) -> PathBuf {
+/// The run never stopped, and its wall time (which sizes the kills' delays).
+fn straight_run(dir: &Path, scene: &Path, extra: &[&str]) -> (PathBuf, Duration) {
     let out = dir.join("straight");
     let mut args = vec![
         scene.to_str().unwrap(),
@@ -178,9 +175,10 @@ fn straight_run(dir: &Path, scene: &Path, extra: &[&str]) -> PathBuf {
         "--trace",
     ];
     args.extend(extra);
+    let t0 = Instant::now();
     let o = run(&args);
     assert!(o.status.success(), "{}", text(&o));
-    out
+    (out, t0.elapsed())
 }
 
 #[test]
@@ -192,9 +190,9 @@ fn a_run_killed_at_random_moments_resumes_to_the_same_bits_in_f64_and_f32() {
             &hopper(SPHERES).replace("end_time: 0.1", "end_time: 0.2"),
         );
         let extra = ["--precision", precision];
-        let straight = straight_run(&dir, &scene, &extra);
+        let (straight, whole) = straight_run(&dir, &scene, &extra);
         let killed = dir.join("killed");
-        let kills = kill_and_resume(&scene, &killed, &extra, 11 + k as u64);
+        let kills = kill_and_resume(&scene, &killed, &extra, 11 + k as u64, whole);
         assert!(
             kills >= 3,
             "{precision}: only {kills} kills fell during the run"
@@ -217,10 +215,10 @@ fn a_gpu_run_killed_at_random_moments_resumes_to_the_same_bits() {
         &hopper(SPHERES).replace("end_time: 0.1", "end_time: 0.06"),
     );
     let extra = ["--backend", "gpu"];
-    let straight = straight_run(&dir, &scene, &extra);
+    let (straight, whole) = straight_run(&dir, &scene, &extra);
     let killed = dir.join("killed");
-    let kills = kill_and_resume_after(&scene, &killed, &extra, 21, (700, 1500));
-    assert!(kills >= 2, "only {kills} kills fell during the GPU run");
+    let kills = kill_and_resume(&scene, &killed, &extra, 21, whole);
+    assert!(kills >= 3, "only {kills} kills fell during the GPU run");
     assert_same_run(&straight, &killed, &format!("gpu, {kills} kills"));
 }
 
@@ -233,10 +231,10 @@ fn polyhedra_resume_to_the_same_bits() {
             .replace("count: 150", "count: 40")
             .replace("end_time: 0.1", "end_time: 0.12"),
     );
-    let straight = straight_run(&dir, &scene, &[]);
+    let (straight, whole) = straight_run(&dir, &scene, &[]);
     let killed = dir.join("killed");
-    let kills = kill_and_resume(&scene, &killed, &[], 5);
-    assert!(kills >= 2, "only {kills} kills fell during the run");
+    let kills = kill_and_resume(&scene, &killed, &[], 5, whole);
+    assert!(kills >= 3, "only {kills} kills fell during the run");
     assert_same_run(&straight, &killed, &format!("dodecahedra, {kills} kills"));
 }
 
@@ -244,7 +242,7 @@ fn polyhedra_resume_to_the_same_bits() {
 fn ctrl_c_writes_a_checkpoint_and_the_summary_and_the_run_resumes() {
     let dir = scratch("sigint");
     let scene = write_scene(&dir, &hopper(SPHERES));
-    let straight = straight_run(&dir, &scene, &[]);
+    let (straight, _) = straight_run(&dir, &scene, &[]);
     let out = dir.join("out");
     let child = bin()
         .args(["run", "--quiet", scene.to_str().unwrap(), "--out"])
@@ -452,6 +450,6 @@ fn a_full_disk_stops_the_run_and_its_checkpoint_resumes() {
     }
     let o = run(&["--resume", copy.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
-    let straight = straight_run(&dir, &scene, &[]);
+    let (straight, _) = straight_run(&dir, &scene, &[]);
     assert_same_run(&straight, &copy, "after a full disk");
 }
