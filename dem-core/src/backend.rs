@@ -130,6 +130,38 @@ pub struct Saved {
 }
 
 impl Saved {
+    /// A saved run of the backend `kind` now at `summary`, its own record
+    /// encoded (postcard: floats as their exact bytes).
+    pub fn new(
+        kind: &str,
+        summary: Summary,
+        discharges: Vec<Discharge>,
+        warnings: Vec<RunWarning>,
+        record: &impl serde::Serialize,
+    ) -> Result<Saved, MachineError> {
+        let exact = postcard::to_stdvec(record).map_err(|e| MachineError {
+            resource: "memory for the saved state".into(),
+            problem: format!("the state cannot be encoded: {e}"),
+            fix: "free memory and save again".into(),
+        })?;
+        Ok(Saved {
+            kind: kind.into(),
+            summary,
+            discharges,
+            warnings,
+            exact,
+        })
+    }
+
+    /// The backend's record, for a backend of `kind`: refused if another kind
+    /// saved it or it does not decode.
+    pub fn record<T: serde::de::DeserializeOwned>(&self, kind: &str) -> Result<T, SceneError> {
+        if self.kind != kind {
+            return Err(self.wrong_kind(kind));
+        }
+        postcard::from_bytes(&self.exact).map_err(|e| self.unreadable(e))
+    }
+
     /// The error for a saved run that `kind` cannot continue.
     pub fn wrong_kind(&self, kind: &str) -> SceneError {
         SceneError::new(

@@ -98,19 +98,14 @@ impl<R: Real> CpuBackend<R> {
                     .collect()
             }),
         };
-        let exact = postcard::to_stdvec(&record).map_err(|e| MachineError {
-            resource: "memory for the saved state".into(),
-            problem: format!("the state cannot be encoded: {e}"),
-            fix: "free memory and save again".into(),
-        })?;
         let summary = dem_core::Backend::query(self, dem_core::Fields::NONE).summary;
-        Ok(Saved {
-            kind: Self::kind_name(),
+        Saved::new(
+            &Self::kind_name(),
             summary,
-            discharges: self.discharges.clone(),
-            warnings: self.warnings.clone(),
-            exact,
-        })
+            self.discharges.clone(),
+            self.warnings.clone(),
+            &record,
+        )
     }
 
     /// Continues the run of `saved`; `model` holds the particles (their
@@ -120,10 +115,7 @@ impl<R: Real> CpuBackend<R> {
         model: &Model,
         saved: &Saved,
     ) -> Result<(), SceneError> {
-        if saved.kind != Self::kind_name() {
-            return Err(saved.wrong_kind(&Self::kind_name()));
-        }
-        let r: Record = postcard::from_bytes(&saved.exact).map_err(|e| saved.unreadable(e))?;
+        let r: Record = saved.record(&Self::kind_name())?;
         if r.skin != self.lists.skin.to_f64() {
             return Err(SceneError::new(
                 "saved run",

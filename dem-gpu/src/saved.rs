@@ -134,18 +134,13 @@ impl GpuBackend {
             discharges: bytes(&b.discharges, size_of::<Discharge>()),
             springs,
         };
-        let exact = postcard::to_stdvec(&record).map_err(|e| MachineError {
-            resource: "memory for the saved state".into(),
-            problem: format!("the state cannot be encoded: {e}"),
-            fix: "free memory and save again".into(),
-        })?;
-        Ok(Saved {
-            kind: KIND.into(),
-            summary: self.query(Fields::NONE).summary,
-            discharges: self.discharges.clone(),
-            warnings: self.warnings.clone(),
-            exact,
-        })
+        Saved::new(
+            KIND,
+            self.query(Fields::NONE).summary,
+            self.discharges.clone(),
+            self.warnings.clone(),
+            &record,
+        )
     }
 
     /// Continues the run of `saved` on `model`'s constants (its particles, if
@@ -156,10 +151,7 @@ impl GpuBackend {
         model: &Model,
         saved: &Saved,
     ) -> Result<(), StartError> {
-        if saved.kind != KIND {
-            return Err(saved.wrong_kind(KIND).into());
-        }
-        let r: Record = postcard::from_bytes(&saved.exact).map_err(|e| saved.unreadable(e))?;
+        let r: Record = saved.record(KIND)?;
         if r.constants != constants_digest(model)? {
             return Err(SceneError::new(
                 "saved run",
