@@ -28,7 +28,8 @@ pub const MAGIC: &[u8; 8] = b"DEMCKPT\n";
 /// 2: the command's VTK progress, the CPU record's poured count, the GPU's
 /// contact counts beside each force (issue 14). 3: the wall loads (the
 /// backends' last wall contacts, the command's wall-load files and setting).
-pub const FORMAT_VERSION: u32 = 3;
+/// 4: the GPU's positions in voxels and its walls' origins (issue 15).
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The newest checkpoint of a run folder, and the one before it.

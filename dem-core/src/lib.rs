@@ -19,7 +19,8 @@
 //! [`checkpoint`] writes a saved run ([`Backend::save`]) to a file that a
 //! kill cannot leave half-written, and reads it back checked whole.
 //! [`ending`] says when a run has nothing left to simulate before its end
-//! time. [`tolerance`] derives what rounding a state to f32 may change in its
+//! time. [`position`] holds a particle's place so that nearby places
+//! subtract accurately in f32 (a voxel and an offset). [`tolerance`] derives what rounding a state to f32 may change in its
 //! forces (the tolerances of `dem-validate compare`). [`wall_loads`] sums
 //! what each wall takes from the particles. SI units throughout: m,
 //! kg, s, N. Driving a simulation takes a dozen lines; see the crate docs of
@@ -34,6 +35,7 @@ pub mod ending;
 pub mod error;
 pub mod model;
 pub mod physics;
+pub mod position;
 pub mod real;
 pub mod rng;
 pub mod scene;

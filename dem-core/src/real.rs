@@ -3,15 +3,20 @@
 //! The CPU reference runs in `f64`; the same code instantiated with `f32`
 //! computes what the GPU shaders compute, so the two can be compared without a GPU.
 
+use crate::position::{Position, VoxelPos};
 use nalgebra::{RealField, Vector3};
 
 /// A floating-point type the physics can run in: `f32` or `f64`.
 pub trait Real: RealField + Copy + Send + Sync + std::fmt::Debug + 'static {
+    /// How a particle's position is held (dem-core `position`): a plain
+    /// vector in f64, a voxel and an offset in f32.
+    type Pos: Position<Self>;
     fn of(x: f64) -> Self;
     fn to_f64(self) -> f64;
 }
 
 impl Real for f64 {
+    type Pos = Vector3<f64>;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x
@@ -23,6 +28,7 @@ impl Real for f64 {
 }
 
 impl Real for f32 {
+    type Pos = VoxelPos;
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32

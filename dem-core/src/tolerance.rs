@@ -1,8 +1,8 @@
 //! Tolerances of a cross-check of a backend that holds its state in f32 against
 //! the f64 reference (docs/COMPARE.md derives each): the per-contact and
 //! per-particle bounds of what rounding a state to f32 changes in its forces and
-//! torques ([`bounds`], from [`contact_bound`] and the position error
-//! [`delta_d`]), the f32 spacing [`ulp32`] they are built on, and the Student t
+//! torques ([`bounds`], from [`contact_bound`] and the position errors
+//! [`pair_delta_d`] and [`wall_delta_d`]), the f32 spacing [`ulp32`] they are built on, and the Student t
 //! quantile [`t995`] of the bulk check's prediction interval.
 //!
 //! `t995` lives here rather than in a statistics module: it is a table lookup, the
@@ -14,6 +14,7 @@ use crate::physics::contact_law::TangentialModel;
 use crate::physics::geometry::WallElement;
 use crate::physics::material::damping_coefficient;
 use crate::physics::narrow_phase::{contact, wall_contact};
+use crate::position::element_origin;
 use crate::State;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -56,17 +57,43 @@ pub fn ulp32(x: f64) -> f64 {
     (f32::from_bits(a.to_bits() + 1) - a) as f64
 }
 
-/// Position error of a contact's overlap (docs/COMPARE.md): both bodies'
-/// coordinates rounded (`u_a`, `u_b`: the f32 spacing at each one's largest
-/// coordinate), then, when body a is a polyhedron, its corners transformed in
-/// f32 again (`r_a`, `r_b`: the bounding radii; 0 for a wall).
-pub fn delta_d(u_a: f64, u_b: f64, r_a: f64, r_b: f64, polyhedron: bool) -> f64 {
-    3f64.sqrt() * (u_a + u_b)
-        + if polyhedron {
-            4.0 * EPS32 * (r_a + r_b)
-        } else {
-            0.0
-        }
+/// Position error of a pair contact's overlap in an f32 backend that holds
+/// positions in voxels of size `voxel` (dem-core `position`;
+/// docs/COMPARE.md, "Check 1"): per axis, both offsets rounded (half the
+/// spacing at V/2 each), their difference (half the spacing at V) and the
+/// relative vector (half the spacing at `d`, the centres' distance); the
+/// distance's own arithmetic (2 eps32 d), the radii rounded to f32, and, for
+/// a polyhedron, its corners rebuilt from position and orientation in f32.
+pub fn pair_delta_d(voxel: f64, d: f64, r_a: f64, r_b: f64, polyhedron: bool) -> f64 {
+    3f64.sqrt() * (ulp32(0.5 * voxel) + 0.5 * (ulp32(voxel) + ulp32(d)))
+        + 2.0 * EPS32 * d
+        + 0.5 * (ulp32(r_a) + ulp32(r_b))
+        + corners(polyhedron, r_a + r_b)
+}
+
+/// Position error of a wall contact's overlap (as [`pair_delta_d`]): the
+/// particle is placed in the element's frame by a difference of positions
+/// (half the spacing at `lever`, its distance from the element's origin), the
+/// element's points are held relative to the origin (half the spacing at
+/// `extent`, their largest distance from it; 0 for a plane), and the
+/// distance to the element is a dot product with an f32 normal over the
+/// lever (4 eps32 lever: five roundings at most of half eps32 and the
+/// normal's own rounding, sqrt(3) eps32 / 2, over the lever).
+pub fn wall_delta_d(voxel: f64, lever: f64, extent: f64, r: f64, polyhedron: bool) -> f64 {
+    let extent = if extent > 0.0 { ulp32(extent) } else { 0.0 };
+    3f64.sqrt() * (ulp32(0.5 * voxel) + 0.5 * (ulp32(voxel) + ulp32(lever) + extent))
+        + 4.0 * EPS32 * lever
+        + 0.5 * ulp32(r)
+        + corners(polyhedron, r)
+}
+
+/// A polyhedron's corners transformed in f32: 4 eps32 of the radii.
+fn corners(polyhedron: bool, radii: f64) -> f64 {
+    if polyhedron {
+        4.0 * EPS32 * radii
+    } else {
+        0.0
+    }
 }
 
 /// A particle of a state, as the bounds read it.
@@ -78,8 +105,6 @@ pub struct Body<'a> {
     pub omega: Vector3<f64>,
     /// Orientation (w, x, y, z).
     pub q: [f64; 4],
-    /// f32 spacing at the largest coordinate.
-    pub u: f64,
 }
 
 /// Per-particle tolerances of force and torque on one state, from the contacts
@@ -100,7 +125,7 @@ pub struct Bounds {
 pub struct Contact {
     /// Overlap in the reference state, m (0 for a near miss).
     pub overlap: f64,
-    /// Position error of the overlap, m ([`delta_d`]).
+    /// Position error of the overlap, m ([`pair_delta_d`], [`wall_delta_d`]).
     pub delta_d: f64,
     /// The pair's normal stiffness k (N/m), damping ratio, friction mu and
     /// rolling friction mu_r (0 where the scene has no rolling resistance).
@@ -216,7 +241,6 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
                 vel: Vector3::from(state.velocities[k]),
                 omega: Vector3::from(state.angular_velocities[k]),
                 q,
-                u: ulp32(p.iter().fold(0.0f64, |m, c| m.max(c.abs()))),
             }
         })
         .collect();
@@ -228,24 +252,27 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
     let mut torque = vec![1e-300; n];
     let (mut marginal, mut contacts) = (0, 0);
     let rolling_on = model.contact.rolling_resistance;
-    // Position error of a contact's overlap (docs/COMPARE.md): both bodies' coordinates
-    // rounded, then the polyhedron corners transformed in f32 again.
-    let dd_of = |a: &Body, ub: f64, rb: f64| {
-        let poly = model.shape_of(a.init).polyhedron().is_some();
-        delta_d(a.u, ub, a.init.radius, rb, poly)
-    };
+    // Position error of a contact's overlap (docs/COMPARE.md).
+    let voxel = model.voxel_size();
+    let is_poly = |a: &Body| model.shape_of(a.init).polyhedron().is_some();
     // Pairs: sweep along x.
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&i, &j| bodies[i].pos.x.total_cmp(&bodies[j].pos.x));
     let r_max = bodies.iter().map(|d| d.init.radius).fold(0.0, f64::max);
-    let u_max = bodies.iter().map(|d| d.u).fold(0.0, f64::max);
+    // A margin far above any position error (which is below 1e-6 of 2 r_max).
+    let margin = 1e-3 * r_max;
     for (s, &i) in order.iter().enumerate() {
         for &j in &order[s + 1..] {
             let (a, b) = (&bodies[i], &bodies[j]);
-            if b.pos.x - a.pos.x > 2.0 * r_max + 20.0 * u_max {
+            if b.pos.x - a.pos.x > 2.0 * r_max + margin {
                 break;
             }
-            let dd = dd_of(a, b.u, b.init.radius).max(dd_of(b, a.u, a.init.radius));
+            let (ra, rb) = (a.init.radius, b.init.radius);
+            let d = (a.pos - b.pos).norm();
+            if d >= ra + rb + margin {
+                continue;
+            }
+            let dd = pair_delta_d(voxel, d, ra, rb, is_poly(a) || is_poly(b));
             let reach = a.init.radius + b.init.radius + 2.0 * dd;
             if (a.pos - b.pos).norm_squared() >= reach * reach {
                 continue;
@@ -296,13 +323,28 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
     // Walls in place at this time.
     let time = state.summary.time;
     for (i, a) in bodies.iter().enumerate() {
-        let dd = dd_of(a, a.u, 0.0);
         for w in model
             .walls
             .iter()
             .filter(|w| w.removed_at.is_none_or(|t| time < t))
         {
             for e in &w.elements {
+                // The element's frame (dem-core `position::element_origin`); a
+                // moving wall's frame is reached through world coordinates.
+                let o = Vector3::from(element_origin(e));
+                let lever = (a.pos - o).norm()
+                    + if w.motion.is_some() {
+                        a.pos.norm() + o.norm()
+                    } else {
+                        0.0
+                    };
+                let extent = match e {
+                    WallElement::Plane { .. } => 0.0,
+                    WallElement::Polygon { vertices, .. } => {
+                        vertices.iter().map(|v| (v - o).norm()).fold(0.0, f64::max)
+                    }
+                };
+                let dd = wall_delta_d(voxel, lever, extent, a.init.radius, is_poly(a));
                 let (q, _) = e.closest_point(&a.pos);
                 let gap_centre = (a.pos - q).norm();
                 if gap_centre > a.init.radius + 2.0 * dd && e.distance(&a.pos) > 0.0 {
@@ -467,18 +509,36 @@ mod tests {
     }
 
     #[test]
-    fn delta_d_adds_the_corner_term_for_polyhedra() {
-        // Spheres: sqrt(3) (u_a + u_b); u = 2^-31 on both: 2 sqrt(3) 2^-31 = 1.613e-9 m.
-        let u = 2f64.powi(-31);
-        assert_eq!(delta_d(u, u, 0.004, 0.004, false), 3f64.sqrt() * (2.0 * u));
-        assert!((delta_d(u, u, 0.004, 0.004, false) - 1.613e-9).abs() < 1e-12);
+    fn delta_d_is_the_spacing_of_the_voxel_and_the_distance() {
+        // Beads of r = 4 mm: the voxel is 2^-7 m (the largest power of two not above
+        // 8 mm); spacings: 2^-31 at V/2 = 2^-8 and at r, 2^-30 at V and at d = 8 mm.
+        // Pair: sqrt(3) (2^-31 + (2^-30 + 2^-30) / 2) + 2 eps32 8 mm + (2^-31 + 2^-31) / 2
+        //     = 2.4197e-9 + 1.9073e-9 + 0.4657e-9 = 4.7927e-9 m.
+        let v = 2f64.powi(-7);
+        let pair = pair_delta_d(v, 0.008, 0.004, 0.004, false);
+        assert!((pair - 4.7927e-9).abs() < 1e-13, "{pair}");
+        // Far below what plain f32 coordinates at 0.5 m give (sqrt(3) 2 u(0.5) = 2.07e-7 m).
+        assert!(pair < 0.03 * 3f64.sqrt() * 2.0 * ulp32(0.5));
         // A polyhedron adds 4 eps32 (r_a + r_b) = 4 2^-23 8 mm = 3.815e-9 m.
-        let poly = delta_d(u, u, 0.004, 0.004, true);
-        assert!(close(
-            poly - delta_d(u, u, 0.004, 0.004, false),
-            4.0 * EPS32 * 0.008
-        ));
+        let poly = pair_delta_d(v, 0.008, 0.004, 0.004, true);
+        assert!(close(poly - pair, 4.0 * EPS32 * 0.008));
         assert!((4.0 * EPS32 * 0.008 - 3.815e-9).abs() < 1e-12);
+        // Wall: a bead 0.1 m from the origin of a polygon 0.07 m across: spacings
+        // 2^-27 at the lever (0.1 in [2^-4, 2^-3)) and 2^-28 at the extent (0.07 in
+        // [2^-4, 2^-3): 2^-27 too), so sqrt(3) (2^-31 + (2^-30 + 2^-27 + 2^-27) / 2)
+        // + 4 eps32 0.1 + 2^-31 / 2 = 1.4518e-8 + 4.7684e-8 + 2.328e-10 = 6.2434e-8 m:
+        // the lever's dot product dominates.
+        let wall = wall_delta_d(v, 0.1, 0.07, 0.004, false);
+        let hand = 3f64.sqrt() * (2f64.powi(-31) + 0.5 * (2f64.powi(-30) + 2.0 * 2f64.powi(-27)))
+            + 4.0 * EPS32 * 0.1
+            + 0.5 * 2f64.powi(-31);
+        assert!(close(wall, hand), "{wall} {hand}");
+        assert!((wall - 6.2434e-8).abs() < 1e-12, "{wall}");
+        // A plane has no extent term.
+        assert!(close(
+            wall_delta_d(v, 0.1, 0.0, 0.004, false),
+            hand - 3f64.sqrt() * 0.5 * 2f64.powi(-27)
+        ));
     }
 
     #[test]
@@ -498,13 +558,15 @@ mod tests {
     #[test]
     fn a_resting_sphere_on_the_floor() {
         // A bead of r = 4 mm at rest on the floor, 1 um deep (far above 2 delta_d: not
-        // at the edge of contact). Its largest coordinate, z ~ 0.004, lies in
-        // [2^-8, 2^-7): u = 2^-31; the wall contact's delta_d = sqrt(3) (u + u)
-        // = 1.613e-9 m. At rest every velocity term is 0, so
+        // at the edge of contact). The floor's origin is its point (0, 0, 0): the lever
+        // is z = 0.003999, in [2^-8, 2^-7), spacing 2^-31; the voxel is 2^-7, so
+        //   dd = sqrt(3) (2^-31 + (2^-30 + 2^-31) / 2) + 4 eps32 z + 2^-31 / 2
+        //      = 2.0164e-9 + 1.9069e-9 + 0.2328e-9             = 4.1561e-9 m.
+        // At rest every velocity term is 0, so
         //   F = k o = 3.2e5 1e-6 = 0.32 N,  dF_n = k dd + 8 eps32 F,
-        //   dF = (1 + mu)(dF_n + F dd / r)                      = 6.71e-4 N,
+        //   dF = (1 + mu)(dF_n + F dd / r)                      = 1.730e-3 N,
         //   tol_T = r dF + (1 + mu) F 2 dd + mu r dF_n
-        //         = 2.685e-6 + 1.3e-9 + 6.20e-7                  = 3.31e-6 N m,
+        //         = 6.918e-6 + 3.5e-9 + 1.596e-6                 = 8.52e-6 N m,
         // with mu = 0.3 (the wall friction), plus 8 eps32 m g on the force.
         let z = 0.004 - 1e-6;
         let p = [[0.0, 0.0, z]];
@@ -516,7 +578,8 @@ mod tests {
         assert_eq!((law.normal_stiffness(1.0), law.friction), (k, mu));
         let u = 2f64.powi(-31);
         assert_eq!(ulp32(z), u);
-        let dd = 2.0 * 3f64.sqrt() * u;
+        let dd = 3f64.sqrt() * (u + 0.5 * (2.0 * u + u)) + 4.0 * EPS32 * z + 0.5 * u;
+        assert!((dd - 4.1561e-9).abs() < 1e-13, "{dd}");
         let o = r - z;
         let f = k * o;
         let dfn = k * dd + 8.0 * EPS32 * f;
@@ -524,8 +587,8 @@ mod tests {
         let dt = r * df + (1.0 + mu) * f * 2.0 * dd + mu * r * dfn;
         assert!(close(b.force[0], df + weight_floor(&m)), "{}", b.force[0]);
         assert!(close(b.torque[0], dt), "{}", b.torque[0]);
-        assert!((b.force[0] - 6.71e-4).abs() < 0.01e-4, "{}", b.force[0]);
-        assert!((b.torque[0] - 3.31e-6).abs() < 0.01e-6, "{}", b.torque[0]);
+        assert!((b.force[0] - 1.730e-3).abs() < 0.001e-3, "{}", b.force[0]);
+        assert!((b.torque[0] - 8.52e-6).abs() < 0.01e-6, "{}", b.torque[0]);
     }
 
     #[test]
@@ -545,11 +608,11 @@ mod tests {
     #[test]
     fn a_marginal_contact_adds_the_edge_term() {
         // Two beads at rest, 1e-9 m apart along x, high above the floor: not touching,
-        // but within 2 delta_d (delta_d = 2 sqrt(3) 2^-31 = 1.613e-9 m: both have their
-        // largest coordinate in [2^-8, 2^-7)), so a near miss at the edge of contact.
+        // but within 2 delta_d (delta_d = 4.7927e-9 m, as in the test above), so a
+        // near miss at the edge of contact.
         // Overlap 0 and no velocities: dF_n = k dd, and the edge term adds
         // (1 + mu) k (0 + 2 dd): dF = (1 + mu)(k dd + 2 k dd) = 3 (1 + mu) k dd
-        // = 2.01e-3 N, with the pair's k = 2 k k / (k + k) = 3.2e5 and mu = 0.3.
+        // = 5.98e-3 N, with the pair's k = 2 k k / (k + k) = 3.2e5 and mu = 0.3.
         let x = 0.004 + 0.5e-9;
         let p = [[-x, 0.0, 0.0055], [x, 0.0, 0.0055]];
         let m = model(&[[0.0, 0.0, 0.05], [0.02, 0.0, 0.05]]);
@@ -558,13 +621,14 @@ mod tests {
         let (k, mu) = (3.2e5, 0.3);
         let pair = m.materials.pair(0, 0);
         assert_eq!((pair.normal_stiffness(1.0), pair.friction), (k, mu));
-        let dd = 2.0 * 3f64.sqrt() * 2f64.powi(-31);
+        let dd = pair_delta_d(2f64.powi(-7), 0.008 + 1e-9, 0.004, 0.004, false);
+        assert!((dd - 4.7927e-9).abs() < 1e-13, "{dd}");
         for f in &b.force {
             assert!(
                 close(*f, 3.0 * (1.0 + mu) * k * dd + weight_floor(&m)),
                 "{f}"
             );
-            assert!((f - 2.01e-3).abs() < 0.01e-3, "{f}");
+            assert!((f - 5.98e-3).abs() < 0.01e-3, "{f}");
         }
         // The same contact, not marginal, lacks exactly the edge term.
         let body = |k: usize| Body {
@@ -573,7 +637,6 @@ mod tests {
             vel: Vector3::zeros(),
             omega: Vector3::zeros(),
             q: [1.0, 0.0, 0.0, 0.0],
-            u: 2f64.powi(-31),
         };
         let c = Contact {
             overlap: 0.0,
@@ -621,7 +684,6 @@ mod tests {
                 vel: Vector3::zeros(),
                 omega: Vector3::zeros(),
                 q,
-                u: 0.0,
             };
             let new = orientation(&body);
             let bits =

@@ -11,7 +11,8 @@ use crate::particles::Particle;
 use crate::CpuBackend;
 use dem_core::backend::check_energy;
 use dem_core::error::{Guard, Partner, RunError, RunWarning};
-use dem_core::real::{vec_to_f64, Real};
+use dem_core::position::Position;
+use dem_core::real::Real;
 use dem_core::scene::OnBreach;
 
 /// The deepest overlap seen, relative to the smaller radius.
@@ -71,7 +72,7 @@ impl<R: Real> CpuBackend<R> {
     }
 
     pub(crate) fn potential_energy(&self, p: &Particle<R>) -> f64 {
-        -(p.mass * self.laws.gravity.dot(&p.pos)).to_f64()
+        -(p.mass * self.laws.gravity.dot(&p.pos.approx())).to_f64()
     }
 
     pub(crate) fn non_finite(&self, id: u32) -> RunError {
@@ -92,7 +93,7 @@ impl<R: Real> CpuBackend<R> {
             let (time, step) = (self.time(), self.steps);
             let e = match guard {
                 Guard::LeftDomain => {
-                    RunError::left_domain(&self.model, time, step, id, vec_to_f64(&p.pos))
+                    RunError::left_domain(&self.model, time, step, id, p.pos.to_f64())
                 }
                 Guard::TooFast => RunError::too_fast(
                     &self.model,

@@ -18,6 +18,7 @@ use dem_core::physics::material::MaterialTable;
 use dem_core::physics::narrow_phase::{contact, contact_hinted};
 use dem_core::physics::pair_law::{pair_laws, PairLaw};
 use dem_core::physics::polyhedron_contact::{Manifold, SatHint};
+use dem_core::position::Position;
 use dem_core::real::Real;
 use dem_core::wall_loads::WallHit;
 use nalgebra::Vector3;
@@ -220,7 +221,9 @@ pub fn gather<R: Real>(
 }
 
 /// The contact of two particles, `a` the lower id, if they touch: its force and
-/// its overlap. The one place a particle pair is
+/// its overlap, found in the frame of `Position::pair_frame` (in f32 `a` at
+/// the origin and `b` at the relative vector, dem-core `position`). The one
+/// place a particle pair is
 /// evaluated, by the gather and by the pair-once pass alike. `spring` is the
 /// pair's spring store and key (Cundall-Strack only), looked up only on contact;
 /// `hint` the pair's separating axis from the last step (pair-once mode).
@@ -233,11 +236,12 @@ pub fn pair_contact<R: Real>(
     spring: Option<(&mut SpringSwap<R>, SpringKey)>,
     hint: Option<&mut SatHint>,
 ) -> Option<(ContactForce<R>, R)> {
+    let (at_a, at_b) = a.pos.pair_frame(&b.pos);
     // Spheres straight to their rule: the hot loop of a sphere scene stays small.
     let geo = if a.is_sphere() && b.is_sphere() {
-        sphere_sphere(&a.pos, a.radius, &b.pos, b.radius)?
+        sphere_sphere(&at_a, a.radius, &at_b, b.radius)?
     } else {
-        shaped_contact(a, b, shapes, hint)?
+        shaped_contact(a, b, (&at_a, &at_b), shapes, hint)?
     };
     let m_eff = effective_mass(a.mass, Some(b.mass));
     let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
@@ -245,22 +249,31 @@ pub fn pair_contact<R: Real>(
         normal_contact_force(&geo, &a.vel, Some(&b.vel), &law)
     } else {
         let spring = spring.map(|(w, key)| w.slot(key));
-        contact_force(&geo, &a.body(), Some(&b.body()), m_eff, &law, spring)
+        contact_force(
+            &geo,
+            &a.body_at(at_a),
+            Some(&b.body_at(at_b)),
+            m_eff,
+            &law,
+            spring,
+        )
     };
     Some((f, geo.overlap))
 }
 
 /// The contact of two particles of which at least one is a polyhedron, by the
-/// narrow phase. Kept out of line so that the sphere path's loop stays small.
+/// narrow phase, their centres at `centres` (`pair_contact`'s frame). Kept out
+/// of line so that the sphere path's loop stays small.
 #[inline(never)]
 fn shaped_contact<R: Real>(
     a: &Particle<R>,
     b: &Particle<R>,
+    centres: (&Vector3<R>, &Vector3<R>),
     shapes: &Shapes<R>,
     hint: Option<&mut SatHint>,
 ) -> Option<ContactGeometry<R>> {
     let (sa, sb) = (shapes.solid(a), shapes.solid(b));
-    let (at_a, at_b) = ((&a.pos, &a.orient), (&b.pos, &b.orient));
+    let (at_a, at_b) = ((centres.0, &a.orient), (centres.1, &b.orient));
     match hint {
         Some(hint) => contact_hinted(sa, at_a, sb, at_b, hint),
         None => contact(sa, at_a, sb, at_b),

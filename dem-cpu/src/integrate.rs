@@ -11,6 +11,7 @@
 
 use crate::CpuBackend;
 use dem_core::physics::integrator::{drift, free_rotation, half_kick, half_kick_spin};
+use dem_core::position::Position;
 use dem_core::real::{vec_of, Real};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -99,7 +100,8 @@ impl<R: Real> CpuBackend<R> {
                     }
                     // Nothing is built for a particle that trips nothing: the
                     // common case costs the compares alone.
-                    let out = (0..3).any(|k| p.pos[k] < bounds.min[k] || p.pos[k] > bounds.max[k]);
+                    let x = p.pos.approx();
+                    let out = (0..3).any(|k| x[k] < bounds.min[k] || x[k] > bounds.max[k]);
                     let fast = p.mass * p.vel.norm_squared() > bounds.two_max_kinetic;
                     (out || fast).then_some(Breaches {
                         non_finite: u32::MAX,
@@ -117,6 +119,7 @@ impl<R: Real> CpuBackend<R> {
     pub(crate) fn kick_drift(&mut self, fraction: f64) -> Drifted {
         let half_dt = R::of(fraction * self.model.time_step);
         let dt = R::of(self.model.time_step);
+        let voxel = self.voxel;
         let (force, torque, shapes) = (&self.force, &self.torque, &self.shapes);
         let (anchors, limit2) = self.lists.anchors();
         // A list built for other particles (none yet, or before a removal) is stale.
@@ -133,7 +136,7 @@ impl<R: Real> CpuBackend<R> {
                                 let (inv_m, inv_i) = (R::one() / p.mass, R::one() / p.inertia);
                                 half_kick(&mut p.vel, &mut p.omega, f, t, inv_m, inv_i, half_dt);
                             }
-                            drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt);
+                            drift(&mut p.pos, &mut p.orient, &p.vel, &p.omega, dt, voxel);
                         }
                         Some(per_mass) => {
                             if fraction > 0.0 {
@@ -141,20 +144,20 @@ impl<R: Real> CpuBackend<R> {
                                 let inv = per_mass.map(|i| R::one() / (i * p.mass));
                                 half_kick_spin(&mut p.omega, t, &p.orient, &inv, half_dt);
                             }
-                            p.pos += p.vel * dt;
+                            p.pos.advance(&(p.vel * dt), voxel);
                             let inertia = per_mass * p.mass;
                             free_rotation(&mut p.orient, &mut p.omega, &inertia, dt);
                         }
                     }
-                    let finite = p
-                        .pos
+                    let x = p.pos.approx();
+                    let finite = x
                         .iter()
                         .chain(p.vel.iter())
                         .chain(p.omega.iter())
                         .all(|c| c.is_finite());
                     Drifted {
                         non_finite: if finite { u32::MAX } else { p.id },
-                        stale: !listed || (p.pos - anchors[i]).norm_squared() > limit2,
+                        stale: !listed || (x - anchors[i]).norm_squared() > limit2,
                     }
                 })
                 .reduce(|| Drifted::NONE, Drifted::either)

@@ -51,6 +51,7 @@ use dem_core::backend::{
 };
 use dem_core::error::{MachineError, RunError, RunWarning, SceneError, StartError};
 use dem_core::model::Model;
+use dem_core::position::Position;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use dem_core::wall_loads::{self, WallHit, WallLoads};
 use forces::{Laws, Springs};
@@ -125,6 +126,8 @@ pub struct CpuBackend<R: Real = f64> {
     pour_next: usize,
     /// The largest bounding radius of any particle the run will have, m.
     max_radius: f64,
+    /// The voxel of f32 positions (dem-core `position`; unused in f64), m.
+    voxel: R,
     /// Guards that tripped in a run told to go on, once per kind.
     warnings: Vec<RunWarning>,
     times: StageTimes,
@@ -136,8 +139,13 @@ pub struct CpuBackend<R: Real = f64> {
 impl<R: Real> CpuBackend<R> {
     /// A backend over a copy of the model's particles.
     pub fn new(model: &Model, options: CpuOptions) -> Result<Self, StartError> {
-        let mut backend =
-            Self::without_particles(model, options, model.max_radius(), model.particle_count())?;
+        let mut backend = Self::without_particles(
+            model,
+            options,
+            model.max_radius(),
+            model.particle_count(),
+            model.voxel_size(),
+        )?;
         backend.reset(Start::Scene(model))?;
         Ok(backend)
     }
@@ -148,20 +156,21 @@ impl<R: Real> CpuBackend<R> {
     /// (docs/BENCHMARKS.md, "Memory per sphere"). A later `reset` needs a model
     /// that still has its particles (`model()` of this backend has none).
     pub fn from_model(mut model: Model, options: CpuOptions) -> Result<Self, StartError> {
-        let max_radius = model.max_radius();
+        let (max_radius, voxel) = (model.max_radius(), model.voxel_size());
         let mut inits = std::mem::take(&mut model.particles);
         let count = inits.len() + model.pour.len();
-        let mut backend = Self::without_particles(&model, options, max_radius, count)?;
+        let mut backend = Self::without_particles(&model, options, max_radius, count, voxel)?;
         let mut particles = Vec::with_capacity(inits.len());
         const CHUNK: usize = 1 << 16;
         let shapes = &backend.shapes;
+        let voxel = backend.voxel.to_f64();
         while !inits.is_empty() {
             let from = inits.len().saturating_sub(CHUNK);
             particles.extend(
                 inits[from..]
                     .iter()
                     .rev()
-                    .map(|p| Particle::from_init(p, shapes)),
+                    .map(|p| Particle::from_init(p, shapes, voxel)),
             );
             inits.truncate(from);
             inits.shrink_to_fit();
@@ -171,13 +180,15 @@ impl<R: Real> CpuBackend<R> {
         Ok(backend)
     }
 
-    /// `max_radius` sizes the Verlet skin and `count` chooses the force pass
-    /// (the model may no longer hold its particles).
+    /// `max_radius` sizes the Verlet skin, `count` chooses the force pass and
+    /// `voxel` is the voxel of f32 positions (the model may no longer hold its
+    /// particles).
     fn without_particles(
         model: &Model,
         options: CpuOptions,
         max_radius: f64,
         count: usize,
+        voxel: f64,
     ) -> Result<Self, StartError> {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(options.threads)
@@ -228,6 +239,7 @@ impl<R: Real> CpuBackend<R> {
                 &model.walls,
                 max_radius * (1.0 + 2.0 * options.skin),
                 model.output.wall_loads.is_some(),
+                voxel,
             ),
             particles: Vec::new(),
             force: Vec::new(),
@@ -249,6 +261,7 @@ impl<R: Real> CpuBackend<R> {
             guard_bounds: GuardBounds::of(model),
             pour_next: 0,
             max_radius,
+            voxel: R::of(voxel),
             warnings: Vec::new(),
             times: StageTimes::default(),
             wall_hits: model.output.wall_loads.map(|_| Vec::new()),
@@ -301,7 +314,7 @@ impl<R: Real> CpuBackend<R> {
         // The scale of the energies the run will hold: the poured particles' too.
         let poured: Vec<Particle<R>> = self.model.pour[self.pour_next..]
             .iter()
-            .map(|p| Particle::from_init(&p.particle, &self.shapes))
+            .map(|p| Particle::from_init(&p.particle, &self.shapes, self.voxel.to_f64()))
             .collect();
         self.energy_scale = energy_scale(
             g,
@@ -412,7 +425,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                 peak_overlap: self.peak_overlap,
             },
             ids: by_id.iter().map(|&i| ps[i].id).collect(),
-            positions: pick(fields.positions, &|i| vec_to_f64(&ps[i].pos)),
+            positions: pick(fields.positions, &|i| ps[i].pos.to_f64()),
             velocities: pick(fields.velocities, &|i| vec_to_f64(&ps[i].vel)),
             angular_velocities: pick(fields.angular_velocities, &|i| vec_to_f64(&ps[i].omega)),
             orientations: if fields.orientations {
@@ -439,7 +452,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                     &self.model.walls,
                     by_id
                         .iter()
-                        .map(|&i| (vec_to_f64(&ps[i].pos), hits[i].as_slice())),
+                        .map(|&i| (ps[i].pos.to_f64(), hits[i].as_slice())),
                 ),
                 _ => WallLoads::default(),
             },
@@ -477,6 +490,7 @@ impl<R: Real> Backend for CpuBackend<R> {
                         self.options,
                         m.max_radius(),
                         m.particle_count(),
+                        m.voxel_size(),
                     )?;
                 }
                 return Ok(self.restore_record(m, saved)?);
@@ -485,22 +499,23 @@ impl<R: Real> Backend for CpuBackend<R> {
         if model.without_particles() != self.model {
             *self = Self::new(model, self.options)?;
         }
+        self.voxel = R::of(model.voxel_size());
         let (particles, steps) = match saved {
             None => (
                 model
                     .particles
                     .iter()
-                    .map(|p| Particle::from_init(p, &self.shapes))
+                    .map(|p| Particle::from_init(p, &self.shapes, self.voxel.to_f64()))
                     .collect(),
                 0,
             ),
             Some(s) => {
                 let (inits, steps) = restore(model, s)?;
-                let shapes = &self.shapes;
+                let (shapes, voxel) = (&self.shapes, self.voxel.to_f64());
                 (
                     inits
                         .iter()
-                        .map(|p| Particle::from_init(p, shapes))
+                        .map(|p| Particle::from_init(p, shapes, voxel))
                         .collect(),
                     steps,
                 )

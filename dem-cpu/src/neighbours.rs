@@ -8,6 +8,7 @@
 use crate::particles::Particle;
 use crate::walls::Walls;
 use crate::CpuBackend;
+use dem_core::position::Position;
 use dem_core::real::Real;
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -99,7 +100,7 @@ impl<R: Real> NeighbourList<R> {
         let n = particles.len();
         self.builds += 1;
         self.built_time = time;
-        self.anchor = particles.iter().map(|p| p.pos).collect();
+        self.anchor = particles.iter().map(|p| p.pos.approx()).collect();
         self.wall_reach = if walls.moving() {
             // A particle drifts up to half the skin before the lists go stale.
             walls.reach_of(&self.anchor, self.skin.to_f64())
@@ -141,14 +142,15 @@ impl<R: Real> NeighbourList<R> {
                 n,
                 |i| {
                     walls
-                        .near_gridded(&particles[i].pos, reach(i), time)
+                        .near_gridded(&particles[i].pos.approx(), reach(i), time)
                         .count()
                 },
                 |i, out| {
-                    for (slot, e) in
-                        out.iter_mut()
-                            .zip(walls.near_gridded(&particles[i].pos, reach(i), time))
-                    {
+                    for (slot, e) in out.iter_mut().zip(walls.near_gridded(
+                        &particles[i].pos.approx(),
+                        reach(i),
+                        time,
+                    )) {
                         *slot = e;
                     }
                 },
@@ -158,12 +160,12 @@ impl<R: Real> NeighbourList<R> {
                 n,
                 |i| {
                     walls
-                        .near(&particles[i].pos, particles[i].radius + skin, time)
+                        .near(&particles[i].pos.approx(), particles[i].radius + skin, time)
                         .count()
                 },
                 |i, out| {
                     for (slot, e) in out.iter_mut().zip(walls.near(
-                        &particles[i].pos,
+                        &particles[i].pos.approx(),
                         particles[i].radius + skin,
                         time,
                     )) {
@@ -196,12 +198,12 @@ struct Grid<R: Real> {
 
 impl<R: Real> Grid<R> {
     fn new(particles: &[Particle<R>], skin: R) -> Self {
-        let mut lo = particles[0].pos;
-        let mut hi = particles[0].pos;
+        let mut lo = particles[0].pos.approx();
+        let mut hi = lo;
         let mut rmax = R::zero();
         for p in particles {
-            lo = lo.inf(&p.pos);
-            hi = hi.sup(&p.pos);
+            lo = lo.inf(&p.pos.approx());
+            hi = hi.sup(&p.pos.approx());
             rmax = rmax.max(p.radius);
         }
         // Cells no smaller than the longest reach, and no more cells than a few per particle
@@ -230,7 +232,7 @@ impl<R: Real> Grid<R> {
         let total = dims[0] * dims[1] * dims[2];
         let cells: Vec<u32> = particles
             .par_iter()
-            .map(|p| cell_of(&p.pos) as u32)
+            .map(|p| cell_of(&p.pos.approx()) as u32)
             .collect();
         let mut cell_start = vec![0u32; total + 1];
         for &c in &cells {
@@ -264,10 +266,9 @@ impl<R: Real> Grid<R> {
         mut found: impl FnMut(u32),
     ) -> usize {
         let p = &particles[i];
+        let x = p.pos.approx();
         let c = [0, 1, 2].map(|k| {
-            (((p.pos[k] - self.origin[k]) * self.inv_cell)
-                .to_f64()
-                .floor() as i64)
+            (((x[k] - self.origin[k]) * self.inv_cell).to_f64().floor() as i64)
                 .clamp(0, self.dims[k] as i64 - 1)
         });
         let mut n = 0;
@@ -285,7 +286,8 @@ impl<R: Real> Grid<R> {
                     }
                     let q = &particles[j as usize];
                     let reach = p.radius + q.radius + skin;
-                    if (p.pos - q.pos).norm_squared() < reach * reach {
+                    // From the rounded positions, as a resumed run rebuilds them (saved.rs).
+                    if (p.pos.approx() - q.pos.approx()).norm_squared() < reach * reach {
                         found(j);
                         n += 1;
                     }

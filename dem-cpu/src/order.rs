@@ -9,6 +9,7 @@
 
 use crate::forces::Springs;
 use crate::particles::Particle;
+use dem_core::position::Position;
 use dem_core::real::Real;
 use rayon::prelude::*;
 
@@ -42,14 +43,16 @@ pub fn sort_by_space<R: Real>(
     let Some(first) = particles.first() else {
         return false;
     };
-    let lo = particles.iter().fold(first.pos, |lo, p| lo.inf(&p.pos));
+    let lo = particles
+        .iter()
+        .fold(first.pos.approx(), |lo, p| lo.inf(&p.pos.approx()));
     let inv_cell = (R::one() / cell).to_f64();
     let limit = ((1u64 << BITS) - 1) as f64;
     let keys: Vec<(u64, u32)> = particles
         .par_iter()
         .map(|p| {
             let c = [0, 1, 2].map(|k| {
-                ((p.pos[k] - lo[k]).to_f64() * inv_cell)
+                ((p.pos.approx()[k] - lo[k]).to_f64() * inv_cell)
                     .floor()
                     .clamp(0.0, limit) as u64
             });

@@ -4,14 +4,16 @@
 use crate::shapes::{Shapes, SPHERE};
 use dem_core::model::ParticleInit;
 use dem_core::physics::contact_law::Body;
+use dem_core::position::Position;
 use dem_core::real::{vec_of, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// One particle's motion and constants (136 bytes in f64: the material and
-/// shape indices share one word).
+/// shape indices share one word). The position is `R::Pos`: a plain vector
+/// in f64, a voxel and an offset in f32 (dem-core `position`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Particle<R: Real> {
-    pub pos: Vector3<R>,
+    pub pos: R::Pos,
     pub vel: Vector3<R>,
     pub omega: Vector3<R>,
     pub orient: UnitQuaternion<R>,
@@ -30,10 +32,11 @@ pub struct Particle<R: Real> {
 }
 
 impl<R: Real> Particle<R> {
-    pub fn from_init(p: &ParticleInit, shapes: &Shapes<R>) -> Self {
+    /// The particle of the model, its position in voxels of size `voxel` (m).
+    pub fn from_init(p: &ParticleInit, shapes: &Shapes<R>, voxel: f64) -> Self {
         let q = p.orientation.quaternion();
         Self {
-            pos: vec_of(p.position.into()),
+            pos: R::Pos::from_f64(p.position.into(), voxel),
             vel: vec_of(p.velocity.into()),
             omega: vec_of(p.angular_velocity.into()),
             orient: UnitQuaternion::new_unchecked(Quaternion::new(
@@ -51,10 +54,13 @@ impl<R: Real> Particle<R> {
         }
     }
 
+    /// The particle as the contact law sees it, its centre at `pos` in the
+    /// contact's frame (the origin for the lower id of a pair and for a
+    /// wall contact, the relative vector for the other: forces.rs).
     #[inline(always)]
-    pub fn body(&self) -> Body<R> {
+    pub fn body_at(&self, pos: Vector3<R>) -> Body<R> {
         Body {
-            pos: self.pos,
+            pos,
             vel: self.vel,
             omega: self.omega,
             mass: self.mass,

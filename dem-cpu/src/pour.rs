@@ -8,7 +8,8 @@
 
 use crate::particles::Particle;
 use crate::CpuBackend;
-use dem_core::real::{vec_to_f64, Real};
+use dem_core::position::Position;
+use dem_core::real::Real;
 use nalgebra::Vector3;
 
 impl<R: Real> CpuBackend<R> {
@@ -42,7 +43,7 @@ impl<R: Real> CpuBackend<R> {
         let mut near: Vec<(Vector3<f64>, f64)> = self
             .particles
             .iter()
-            .map(|p| (Vector3::from(vec_to_f64(&p.pos)), p.radius.to_f64()))
+            .map(|p| (Vector3::from(p.pos.to_f64()), p.radius.to_f64()))
             .filter(|(x, _)| (0..3).all(|k| x[k] >= lo[k] && x[k] <= hi[k]))
             .collect();
         let mut entered = 0;
@@ -56,7 +57,7 @@ impl<R: Real> CpuBackend<R> {
                 break;
             }
             near.push((init.position, init.radius));
-            let q = Particle::from_init(init, &self.shapes);
+            let q = Particle::from_init(init, &self.shapes, self.voxel.to_f64());
             self.energy_ceiling += q.kinetic_energy(&self.shapes) + self.potential_energy(&q);
             self.force.push(self.laws.gravity * q.mass);
             self.torque.push(Vector3::zeros());

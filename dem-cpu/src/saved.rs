@@ -18,6 +18,7 @@ use crate::CpuBackend;
 use dem_core::backend::Saved;
 use dem_core::error::{MachineError, SceneError};
 use dem_core::model::Model;
+use dem_core::position::Position;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use dem_core::wall_loads::WallHit;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -89,7 +90,7 @@ impl<R: Real> CpuBackend<R> {
                 .map(|p| {
                     let q = p.orient.quaternion();
                     let mut m = [0.0; 13];
-                    m[0..3].copy_from_slice(&vec_to_f64(&p.pos));
+                    m[0..3].copy_from_slice(&p.pos.to_f64());
                     m[3..6].copy_from_slice(&vec_to_f64(&p.vel));
                     m[6..9].copy_from_slice(&vec_to_f64(&p.omega));
                     m[9..13].copy_from_slice(&[q.w, q.i, q.j, q.k].map(|c| c.to_f64()));
@@ -178,8 +179,8 @@ impl<R: Real> CpuBackend<R> {
                 return Err(saved.unreadable(format!("particle id {id} appears twice")));
             }
             let v = |k: usize| vec_of::<R>([m[k], m[k + 1], m[k + 2]]);
-            let mut p = Particle::from_init(init, &self.shapes);
-            p.pos = v(0);
+            let mut p = Particle::from_init(init, &self.shapes, self.voxel.to_f64());
+            p.pos = R::Pos::from_f64([m[0], m[1], m[2]], self.voxel.to_f64());
             p.vel = v(3);
             p.omega = v(6);
             p.orient = UnitQuaternion::new_unchecked(Quaternion::new(
@@ -192,10 +193,14 @@ impl<R: Real> CpuBackend<R> {
         }
         let vectors = |a: &[[f64; 3]]| a.iter().map(|&x| vec_of::<R>(x)).collect::<Vec<_>>();
         // The lists as they were built: from the particles where they were then.
+        let voxel = self.voxel.to_f64();
         let anchored: Vec<Particle<R>> = particles
             .iter()
-            .zip(vectors(&r.anchor))
-            .map(|(p, a)| Particle { pos: a, ..*p })
+            .zip(&r.anchor)
+            .map(|(p, a)| Particle {
+                pos: R::Pos::from_f64(*a, voxel),
+                ..*p
+            })
             .collect();
         let pool = self.pool.clone();
         // Moving walls where they were then too (a pure function of time).

@@ -4,6 +4,7 @@
 use crate::particles::Particle;
 use crate::CpuBackend;
 use dem_core::backend::Discharge;
+use dem_core::position::Position;
 use dem_core::real::{vec_of, Real};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -20,7 +21,11 @@ impl<R: Real> CpuBackend<R> {
             .iter()
             .map(|s| (vec_of(s.point), vec_of(s.normal)))
             .collect();
-        let behind = |p: &Particle<R>| sinks.iter().any(|(pt, n)| (p.pos - pt).dot(n) < R::zero());
+        let behind = |p: &Particle<R>| {
+            sinks
+                .iter()
+                .any(|(pt, n)| (p.pos.approx() - pt).dot(n) < R::zero())
+        };
         if !self.pool.install(|| self.particles.par_iter().any(behind)) {
             return false;
         }

@@ -7,14 +7,14 @@
 
 use crate::forces::{Gathered, Laws, SpringSwap, WALL_KEY};
 use crate::particles::Particle;
-use crate::walls::{WallTouch, Walls};
+use crate::walls::{law_centre, to_law_frame, WallTouch, Walls};
 use crate::CpuBackend;
 use dem_core::physics::contact_law::{contact_force, normal_contact_force, ContactGeometry};
-use dem_core::physics::geometry::WallElement;
 use dem_core::physics::narrow_phase::{wall_contact, Solid};
 use dem_core::physics::pair_law::wall_law_index;
 use dem_core::physics::polyhedron_contact::Manifold;
 use dem_core::physics::wall_motion::WallPose;
+use dem_core::position::Position;
 use dem_core::real::{vec_to_f64, Real};
 use dem_core::wall_loads::WallHit;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
@@ -48,21 +48,38 @@ impl<R: Real> Walls<R> {
         }
     }
 
-    /// World point `p` in the frame of wall `w` (itself for a fixed wall).
+    /// Position `p` in element `e`'s local frame: relative to the element's
+    /// origin, in its wall's frame for a moving wall (a moving wall's
+    /// contacts are resolved at the f32 spacing of |x|, not of the difference).
     #[inline(always)]
-    pub fn in_frame(&self, w: usize, p: &Vector3<R>) -> Vector3<R> {
-        match self.pose(w) {
-            None => *p,
-            Some(pose) => pose.to_frame(p),
+    pub fn in_frame(&self, e: usize, p: &R::Pos) -> Vector3<R> {
+        match self.pose(self.wall_of[e] as usize) {
+            None => self.place_particle(e, p),
+            Some(pose) => self.place_approx(e, &pose.to_frame(&p.approx())),
         }
     }
 
-    /// [`Walls::in_frame`] out of line: the list build's element filter stays
-    /// small enough to be inlined for scenes without moving walls.
+    /// A rounded position `p` in element `e`'s local frame, for the list
+    /// build (which works from rounded positions, as a resumed run rebuilds
+    /// them); out of line, so that the element filter stays small enough to
+    /// be inlined for scenes without moving walls.
     #[cold]
     #[inline(never)]
-    pub fn in_frame_cold(&self, w: usize, p: &Vector3<R>) -> Vector3<R> {
-        self.in_frame(w, p)
+    pub fn in_frame_cold(&self, e: usize, p: &Vector3<R>) -> Vector3<R> {
+        let frame = match self.pose(self.wall_of[e] as usize) {
+            None => *p,
+            Some(pose) => pose.to_frame(p),
+        };
+        self.place_approx(e, &frame)
+    }
+
+    /// The point at `q` from the centre of a particle at `p`, in element `e`'s
+    /// local frame.
+    pub fn point_in_frame(&self, e: usize, p: &R::Pos, q: &Vector3<R>) -> Vector3<R> {
+        match self.pose(self.wall_of[e] as usize) {
+            None => self.place_particle(e, p) + q,
+            Some(pose) => self.place_approx(e, &pose.to_frame(&(p.approx() + q))),
+        }
     }
 
     /// A sphere's touches of the listed elements of the walls in place at
@@ -71,7 +88,7 @@ impl<R: Real> Walls<R> {
     #[inline(never)]
     pub fn touches_moving(
         &self,
-        pos: &Vector3<R>,
+        pos: &R::Pos,
         radius: R,
         near: &[u32],
         time: f64,
@@ -83,12 +100,13 @@ impl<R: Real> Walls<R> {
                 continue;
             }
             let element = &self.elements[e as usize];
-            let contact = match &self.poses[w] {
-                None => element.contact(pos, radius),
-                Some(pose) => element
-                    .contact(&pose.to_frame(pos), radius)
-                    .map(|(geo, region)| (to_world(pose, &geo), region)),
-            };
+            let at = self.in_frame(e as usize, pos);
+            let contact = element
+                .contact(&at, radius)
+                .map(|(geo, region)| match &self.poses[w] {
+                    None => (to_law_frame(&geo, &at), region),
+                    Some(pose) => (to_world(pose, &geo, &at), region),
+                });
             if let Some((geo, region)) = contact {
                 out.push(WallTouch {
                     element: e,
@@ -99,25 +117,36 @@ impl<R: Real> Walls<R> {
         }
     }
 
-    /// A polyhedron's contact with an element of a wall at `pose`, in the world.
+    /// A polyhedron's contact with element `e` of a wall at `pose`, in the
+    /// world's axes and the particle's frame (its centre at the origin).
     #[inline(never)]
     pub fn polyhedron_contact_moving(
         &self,
         pose: &WallPose<R>,
         solid: Solid<R>,
         me: &Particle<R>,
-        element: &WallElement<R>,
+        e: u32,
     ) -> Option<Manifold<R>> {
         let turn =
             UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(pose.rotation));
-        let pos = pose.to_frame(&me.pos);
+        let at = self.in_frame(e as usize, &me.pos);
         let orient = turn.inverse() * me.orient;
-        let m = wall_contact(solid, (&pos, &orient), element)?;
-        Some(Manifold {
-            normal: pose.vector_to_world(&m.normal),
-            weighted_sum: pose.rotation * m.weighted_sum + pose.shift * m.weight,
-            patch_moment: pose.rotation * m.patch_moment + pose.shift * m.patch_weight,
-            ..m
+        let m = wall_contact(solid, (&at, &orient), &self.elements[e as usize])?;
+        Some(if R::Pos::ELEMENT_FRAMES {
+            let m = m.shifted(&-at);
+            Manifold {
+                normal: pose.vector_to_world(&m.normal),
+                weighted_sum: pose.rotation * m.weighted_sum,
+                patch_moment: pose.rotation * m.patch_moment,
+                ..m
+            }
+        } else {
+            Manifold {
+                normal: pose.vector_to_world(&m.normal),
+                weighted_sum: pose.rotation * m.weighted_sum + pose.shift * m.weight,
+                patch_moment: pose.rotation * m.patch_moment + pose.shift * m.patch_weight,
+                ..m
+            }
         })
     }
 
@@ -150,9 +179,14 @@ impl<R: Real> Walls<R> {
             )),
         };
         let law = laws.resolve(pair, me.mass);
-        let mut body = me.body();
+        let mut body = me.body_at(law_centre(me));
         if let Some(pose) = &self.poses[w] {
-            body.vel -= pose.velocity_at(&geo.point);
+            let point = if R::Pos::ELEMENT_FRAMES {
+                me.pos.approx() + geo.point
+            } else {
+                geo.point
+            };
+            body.vel -= pose.velocity_at(&point);
         }
         let f = if laws.torque_free {
             normal_contact_force(geo, &body.vel, None, &law)
@@ -203,12 +237,22 @@ impl<R: Real> Walls<R> {
     }
 }
 
-/// A contact found in a wall's frame, in the world.
+/// A contact found in a moving wall's frame with the particle at `at`, in the
+/// frame of `walls::law_centre` (f32: its point from the particle's centre
+/// along the world's axes; f64: the world point).
 #[inline(always)]
-fn to_world<R: Real>(pose: &WallPose<R>, geo: &ContactGeometry<R>) -> ContactGeometry<R> {
+fn to_world<R: Real>(
+    pose: &WallPose<R>,
+    geo: &ContactGeometry<R>,
+    at: &Vector3<R>,
+) -> ContactGeometry<R> {
     ContactGeometry {
         normal: pose.vector_to_world(&geo.normal),
-        point: pose.point_to_world(&geo.point),
+        point: if R::Pos::ELEMENT_FRAMES {
+            pose.vector_to_world(&(geo.point - at))
+        } else {
+            pose.point_to_world(&geo.point)
+        },
         ..*geo
     }
 }

@@ -14,13 +14,21 @@ use dem_core::physics::geometry::{point_on_polygon, Region, WallElement};
 use dem_core::physics::narrow_phase::wall_contact;
 use dem_core::physics::wall_grid::WallGrid;
 use dem_core::physics::wall_motion::{WallMotion, WallPose};
+use dem_core::position::element_origin;
+use dem_core::position::Position;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use dem_core::wall_loads::WallHit;
 use nalgebra::Vector3;
 
 #[derive(Clone, Debug)]
 pub struct Walls<R: Real> {
+    /// Each element relative to its origin (dem-core `position::element_origin`;
+    /// the world's origin where `Position::ELEMENT_FRAMES` is off, in f64): a
+    /// particle is placed in that frame by a difference of positions
+    /// (`Walls::place_particle`), and its contacts are brought to the particle's own
+    /// frame (centre at the origin).
     pub elements: Vec<WallElement<R>>,
+    pub origins: Vec<R::Pos>,
     /// The wall each element belongs to.
     pub wall_of: Vec<u32>,
     pub removed_at: Vec<Option<f64>>,
@@ -56,13 +64,32 @@ pub struct WallTouch<R: Real> {
 impl<R: Real> Walls<R> {
     /// The walls' elements, with a grid for searches that reach no farther
     /// than `reach` (m: the largest bounding radius plus the skin).
-    pub fn new(walls: &[ModelWall], reach: f64, record_loads: bool) -> Self {
+    /// `voxel` is the voxel of f32 positions (dem-core `position`).
+    pub fn new(walls: &[ModelWall], reach: f64, record_loads: bool, voxel: f64) -> Self {
         let all: Vec<WallElement<f64>> = walls
             .iter()
             .flat_map(|w| w.elements.iter().cloned())
             .collect();
+        let origins: Vec<[f64; 3]> = all
+            .iter()
+            .map(|e| {
+                if R::Pos::ELEMENT_FRAMES {
+                    element_origin(e)
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
         let mut out = Walls {
-            elements: all.iter().map(convert).collect(),
+            elements: all
+                .iter()
+                .zip(&origins)
+                .map(|(e, o)| convert(e, o))
+                .collect(),
+            origins: origins
+                .iter()
+                .map(|o| R::Pos::from_f64(*o, voxel))
+                .collect(),
             wall_of: Vec::new(),
             removed_at: Vec::new(),
             material: Vec::new(),
@@ -104,14 +131,12 @@ impl<R: Real> Walls<R> {
                 if !self.present(w, time) {
                     return false;
                 }
-                let moved;
                 let q = if self.any_moving {
-                    moved = self.in_frame_cold(w, p);
-                    &moved
+                    self.in_frame_cold(*i, p)
                 } else {
-                    p
+                    self.place_approx(*i, p)
                 };
-                e.distance(q) < reach
+                e.distance(&q) < reach
             })
             .map(|(i, _)| i as u32)
     }
@@ -137,9 +162,33 @@ impl<R: Real> Walls<R> {
         time: f64,
     ) -> impl Iterator<Item = u32> + 'a {
         self.grid.candidates(vec_to_f64(p)).filter(move |&i| {
-            self.present(self.wall_of[i as usize] as usize, time)
-                && self.elements[i as usize].distance(p) < reach
+            let e = i as usize;
+            self.present(self.wall_of[e] as usize, time)
+                && self.elements[e].distance(&self.place_approx(e, p)) < reach
         })
+    }
+
+    /// Position `p` in fixed element `e`'s frame: relative to the element's
+    /// origin, by a difference of positions, where elements are held in frames
+    /// (f32); the world position otherwise (f64, as the reference always had it).
+    #[inline(always)]
+    pub fn place_particle(&self, e: usize, p: &R::Pos) -> Vector3<R> {
+        if R::Pos::ELEMENT_FRAMES {
+            self.origins[e].to(p)
+        } else {
+            p.approx()
+        }
+    }
+
+    /// A rounded position (the list build's, or a moving wall's frame point)
+    /// in element `e`'s frame.
+    #[inline(always)]
+    pub fn place_approx(&self, e: usize, p: &Vector3<R>) -> Vector3<R> {
+        if R::Pos::ELEMENT_FRAMES {
+            p - self.origins[e].approx()
+        } else {
+            *p
+        }
     }
 
     /// Whether wall `w` is still in place at `time`.
@@ -154,9 +203,10 @@ impl<R: Real> Walls<R> {
     /// touches both at the same line but must feel one contact): face touches
     /// count; an edge or vertex touch counts only if its point is not on a
     /// polygon already touched by its face, nor the point of a touch already counted.
+    /// Each contact is in the particle's frame (its centre at the origin).
     pub fn contacts(
         &self,
-        pos: &Vector3<R>,
+        pos: &R::Pos,
         radius: R,
         near: &[u32],
         time: f64,
@@ -168,10 +218,11 @@ impl<R: Real> Walls<R> {
         } else {
             for &e in near {
                 if self.present(self.wall_of[e as usize] as usize, time) {
-                    if let Some((geo, region)) = self.elements[e as usize].contact(pos, radius) {
+                    let at = self.place_particle(e as usize, pos);
+                    if let Some((geo, region)) = self.elements[e as usize].contact(&at, radius) {
                         out.push(WallTouch {
                             element: e,
-                            geo,
+                            geo: to_law_frame(&geo, &at),
                             region,
                         });
                     }
@@ -192,14 +243,14 @@ impl<R: Real> Walls<R> {
     fn keep_distinct(
         &self,
         mut touches: Vec<WallTouch<R>>,
-        pos: &Vector3<R>,
+        pos: &R::Pos,
         radius: R,
         out: &mut Vec<WallTouch<R>>,
     ) {
         let first = out.len();
         // Two triangles' closest points on their shared edge differ by rounding of the
         // coordinates: a few epsilon of |position| (f32: 3e-8 m at 0.5 m), or 1e-6 r.
-        let scale = pos.norm() + radius;
+        let scale = pos.approx().norm() + radius;
         let tol = (radius * R::of(1e-6)).max(scale * R::default_epsilon() * R::of(64.0));
         let closest = |t: &WallTouch<R>| t.geo.point + t.geo.normal * (t.geo.overlap * R::of(0.5));
         touches.sort_by_key(|t| !matches!(t.region, Region::Face));
@@ -211,15 +262,9 @@ impl<R: Real> Walls<R> {
                     && matches!(kept.region, Region::Face)
                     && match &self.elements[kept.element as usize] {
                         WallElement::Polygon { vertices, normal } => {
-                            let w = self.wall_of[kept.element as usize] as usize;
-                            let moved;
-                            let q = if self.any_moving {
-                                moved = self.in_frame_cold(w, &q);
-                                &moved
-                            } else {
-                                &q
-                            };
-                            point_on_polygon(q, vertices, normal, tol)
+                            let e = kept.element as usize;
+                            let q = self.point_in_frame(e, pos, &q);
+                            point_on_polygon(&q, vertices, normal, tol)
                         }
                         WallElement::Plane { .. } => false,
                     };
@@ -237,14 +282,43 @@ impl<R: Real> Walls<R> {
 /// (the instruction-count gate's rebuild of a box of planes: +6 % through the grid).
 const SCAN_UP_TO: usize = 32;
 
-fn convert<R: Real>(e: &WallElement<f64>) -> WallElement<R> {
+/// Where the law of a wall contact sees the particle's centre: at the origin
+/// of the particle's own frame where elements are held in frames (f32), at
+/// its world position otherwise (f64: the reference's arithmetic as it was).
+#[inline(always)]
+pub fn law_centre<R: Real>(me: &Particle<R>) -> Vector3<R> {
+    if R::Pos::ELEMENT_FRAMES {
+        Vector3::zeros()
+    } else {
+        me.pos.approx()
+    }
+}
+
+/// A contact found with the particle at `at` in a fixed element's frame, in
+/// the frame of [`law_centre`].
+#[inline(always)]
+pub fn to_law_frame<R: Real>(geo: &ContactGeometry<R>, at: &Vector3<R>) -> ContactGeometry<R> {
+    if R::Pos::ELEMENT_FRAMES {
+        ContactGeometry {
+            point: geo.point - at,
+            ..*geo
+        }
+    } else {
+        *geo
+    }
+}
+
+/// Element `e` in the backend's type, relative to `origin`.
+fn convert<R: Real>(e: &WallElement<f64>, origin: &[f64; 3]) -> WallElement<R> {
+    let o = Vector3::from(*origin);
+    let local = |v: &Vector3<f64>| vec_of::<R>((v - o).into());
     match e {
         WallElement::Plane { point, normal } => WallElement::Plane {
-            point: vec_of((*point).into()),
+            point: local(point),
             normal: vec_of((*normal).into()),
         },
         WallElement::Polygon { vertices, normal } => WallElement::Polygon {
-            vertices: vertices.iter().map(|v| vec_of((*v).into())).collect(),
+            vertices: vertices.iter().map(local).collect(),
             normal: vec_of((*normal).into()),
         },
     }
@@ -316,8 +390,18 @@ fn add_polyhedron_walls<R: Real>(
         }
         let element = &walls.elements[e as usize];
         let m = match walls.pose(w) {
-            None => wall_contact(shapes.solid(me), (&me.pos, &me.orient), element),
-            Some(pose) => walls.polyhedron_contact_moving(pose, shapes.solid(me), me, element),
+            None => {
+                let at = walls.place_particle(e as usize, &me.pos);
+                let m = wall_contact(shapes.solid(me), (&at, &me.orient), element);
+                m.map(|m| {
+                    if R::Pos::ELEMENT_FRAMES {
+                        m.shifted(&-at)
+                    } else {
+                        m
+                    }
+                })
+            }
+            Some(pose) => walls.polyhedron_contact_moving(pose, shapes.solid(me), me, e),
         };
         let Some(m) = m else {
             continue;
@@ -370,7 +454,14 @@ fn add_wall_contact<R: Real>(
         normal_contact_force(geo, &me.vel, None, &law)
     } else {
         let spring = swap.map(|w| w.slot(WALL_KEY | element as u64));
-        contact_force(geo, &me.body(), None, me.mass, &law, spring)
+        contact_force(
+            geo,
+            &me.body_at(law_centre(me)),
+            None,
+            me.mass,
+            &law,
+            spring,
+        )
     };
     sum.force += f.force_on_a;
     sum.torque += f.torque_on_a;
@@ -397,7 +488,8 @@ mod tests {
         let model = Model::load(std::path::Path::new(path)).unwrap();
         let reach = model.max_radius() * 1.2;
         fn check<R: Real>(model: &Model, reach: f64) -> usize {
-            let walls = Walls::<R>::new(&model.walls, reach, false);
+            let voxel = model.voxel_size();
+            let walls = Walls::<R>::new(&model.walls, reach, false, voxel);
             assert!(walls.elements.len() > SCAN_UP_TO);
             let mut rng = SplitMix64::new(9);
             let mut found = 0;
@@ -414,7 +506,9 @@ mod tests {
                 let scan: Vec<u32> = (0..walls.elements.len() as u32)
                     .filter(|&i| {
                         walls.present(walls.wall_of[i as usize] as usize, time)
-                            && walls.elements[i as usize].distance(&p) < r
+                            && walls.elements[i as usize]
+                                .distance(&walls.place_approx(i as usize, &p))
+                                < r
                     })
                     .collect();
                 assert_eq!(grid, scan, "at {p:?}, reach {r:?}, t {time}");

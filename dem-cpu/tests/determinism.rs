@@ -206,22 +206,30 @@ fn the_f32_path_follows_the_f64_reference_in_free_fall() {
 
 #[test]
 fn the_f32_path_follows_the_f64_reference_through_an_impact() {
-    // An impact that starts exactly touching, so both begin at the same phase of a step
-    // (a 1e-6 m difference in where a contact starts shifts the end-of-contact impulse,
-    // up to 2 z w0 dt of the rebound: a numerical, not an f32, effect). The overlap
+    // An impact that starts a quarter step's travel (1.25e-7 m) above touching, so that
+    // both touch first at the same step and the same phase of it (a different phase
+    // shifts the end-of-contact impulse, up to 2 z w0 dt of the rebound: a numerical,
+    // not an f32, effect; f32 holds the start 1e-10 m off, far inside the quarter step,
+    // but exactly touching it may count as touching one step earlier). The overlap
     // (1e-5 m) is formed as r - z with ulp(4 mm) = 5e-10 m, 5e-5 relative per step,
-    // so the rebound speeds agree to 1e-4.
+    // and each drift rounds the position at its offset's spacing (2.3e-10 m below V/2 =
+    // 3.9 mm, half of it at most), which over the contact's 84 steps walks by about
+    // sqrt(84) 1.2e-10 = 1.1e-9 m, 1.1e-4 of the overlap: the rebound speeds agree to
+    // 3e-4 (measured 1.1e-4).
     let mut s = Setup::new(1e-6, material(0.45, 0.3));
     s.walls.push(floor());
-    s.particles
-        .push(sphere([0.0, 0.0, R], [0.0, 0.0, -0.5], [0.0; 3]));
+    s.particles.push(sphere(
+        [0.0, 0.0, R + 0.25 * 0.5 * 1e-6],
+        [0.0, 0.0, -0.5],
+        [0.0; 3],
+    ));
     let (mut a, mut b) = f32_and_f64(&s);
     a.step(300).unwrap();
     b.step(300).unwrap();
     let (sa, sb) = (a.query(Fields::MOTION), b.query(Fields::MOTION));
     let (va, vb) = (sa.velocities[0][2], sb.velocities[0][2]);
     assert!(va > 0.2, "rebounding: {va}");
-    assert!((va - vb).abs() < 1e-4 * va, "rebound speed {va} vs {vb}");
+    assert!((va - vb).abs() < 3e-4 * va, "rebound speed {va} vs {vb}");
 }
 
 #[test]

@@ -27,6 +27,39 @@ impl fmt::Display for NoGpu {
 
 impl std::error::Error for NoGpu {}
 
+/// Gives the process a private runtime folder when `XDG_RUNTIME_DIR` is not
+/// set or is not a folder: the Vulkan loader's Wayland client prints
+/// "XDG_RUNTIME_DIR is invalid" twice on every start from a plain shell (a
+/// cron job, ssh, a container) otherwise. The folder is
+/// `$TMPDIR/dem-runtime-<uid>`, mode 0700, made once; a failure to make it
+/// leaves the environment as it was (the message is harmless).
+fn private_runtime_dir() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let set =
+            std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+        if set {
+            return;
+        }
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+            let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
+            let dir = std::env::temp_dir().join(format!("dem-runtime-{uid}"));
+            // Made now, or before by another run of this user: used if it is ours alone.
+            let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+            let ours = std::fs::metadata(&dir)
+                .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.permissions().mode() & 0o077 == 0);
+            if ours {
+                // Set before wgpu or the driver start: every device of this
+                // crate opens here, after this call, and Rust's own reads of
+                // the environment are locked against this write.
+                std::env::set_var("XDG_RUNTIME_DIR", &dir);
+            }
+        }
+    });
+}
+
 /// An open device and its queue (cheap to clone: handles).
 #[derive(Clone)]
 pub struct Gpu {
@@ -51,6 +84,7 @@ impl Gpu {
     /// step's stages only if `stage_times` (without them a backend on this
     /// device puts all its time in `StageTimes::unattributed`).
     pub fn with_stage_times(stage_times: bool) -> Result<Gpu, NoGpu> {
+        private_runtime_dir();
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());

@@ -41,20 +41,33 @@ pub struct Params {
     pub domain_max: [f32; 3],
     /// 1: the guards warn (`limits.on_breach: Warn`), 0: they stop the run.
     pub warn_only: u32,
+    /// The voxel of the positions (dem-core `position`), m.
+    pub voxel: f32,
+    pub _pad_voxel: [u32; 3],
 }
 
-/// One particle's motion, f32.
+/// One particle's motion, f32. The position is a voxel's centre and an
+/// offset from it (dem-core `position::VoxelPos`, shaders/position.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Particle {
-    /// x, y, z, bounding radius.
-    pub pos_radius: [f32; 4],
+    /// The voxel's centre x, y, z, and the bounding radius.
+    pub centre_radius: [f32; 4],
     /// vx, vy, vz, mass.
     pub vel_mass: [f32; 4],
     /// wx, wy, wz, moment of inertia (the mean principal moment).
     pub omega_inertia: [f32; 4],
     /// Orientation (x, y, z, w).
     pub orient: [f32; 4],
+    /// The offset from the voxel's centre x, y, z (w unused, 0).
+    pub offset: [f32; 4],
+}
+
+impl Particle {
+    /// The position, exactly, in f64.
+    pub fn position(&self) -> [f64; 3] {
+        [0, 1, 2].map(|k| self.centre_radius[k] as f64 + self.offset[k] as f64)
+    }
 }
 
 /// A particle's constants and whether it is still in the simulation.
@@ -122,6 +135,13 @@ pub struct Wall {
     /// The wall's place among the moving walls plus one (its column of the
     /// pose table, [`WallPoses`]); 0: a fixed wall (the bytes of before).
     pub pose: u32,
+    /// The origin of the element's frame (dem-core
+    /// `position::element_origin`) as a voxel's centre and offset: `point`
+    /// and the vertices are relative to it.
+    pub origin_centre: [f32; 3],
+    pub _pad_origin0: u32,
+    pub origin_offset: [f32; 3],
+    pub _pad_origin1: u32,
 }
 
 /// A moving wall's pose at one step (dem-core `WallPose`, in f32):
@@ -258,11 +278,11 @@ mod tests {
 
     #[test]
     fn layouts_match_the_shaders() {
-        assert_eq!(size_of::<Params>(), 112);
-        assert_eq!(size_of::<Particle>(), 64);
+        assert_eq!(size_of::<Params>(), 128);
+        assert_eq!(size_of::<Particle>(), 80);
         assert_eq!(size_of::<Info>(), 16);
         assert_eq!(size_of::<Force>(), 48);
-        assert_eq!(size_of::<Wall>(), 48);
+        assert_eq!(size_of::<Wall>(), 80);
         assert_eq!(size_of::<Sink>(), 32);
         assert_eq!(size_of::<PairLaw>(), 32);
         assert_eq!(size_of::<Status>(), 64);

@@ -11,6 +11,7 @@ const COMMON: &str = include_str!("shaders/common.wgsl");
 const CONTACT_LAW: &str = include_str!("shaders/contact_law.wgsl");
 const SPHERE_CONTACT: &str = include_str!("shaders/sphere_contact.wgsl");
 const INTEGRATOR: &str = include_str!("shaders/integrator.wgsl");
+const POSITION: &str = include_str!("shaders/position.wgsl");
 const POLYHEDRA: &str = include_str!("shaders/polyhedron_contact.wgsl");
 const POLYHEDRA_ABSENT: &str = include_str!("shaders/polyhedra_absent.wgsl");
 const POLYHEDRA_PRESENT: &str =
@@ -53,6 +54,7 @@ pub fn step_source_with(polyhedra: bool, wall_loads: bool) -> String {
         CONTACT_LAW,
         SPHERE_CONTACT,
         INTEGRATOR,
+        POSITION,
         shapes[0],
         shapes[1],
         BINDINGS,
@@ -182,11 +184,13 @@ mod tests {
         let (spheres, polyhedra) = (step_source(false), step_source(true));
         assert!(!spheres.contains("fn poly_vertex("));
         assert!(polyhedra.contains("fn poly_vertex("));
+        // All but the stubs of polyhedron_contact.wgsl is left out.
         assert!(
-            spheres.len() * 3 < polyhedra.len() * 2,
-            "the sphere module is {} bytes, the polyhedron one {}",
+            polyhedra.len() - spheres.len() > POLYHEDRA.len() * 9 / 10,
+            "the sphere module is {} bytes, the polyhedron one {}, polyhedron_contact.wgsl {}",
             spheres.len(),
-            polyhedra.len()
+            polyhedra.len(),
+            POLYHEDRA.len()
         );
     }
 }

@@ -136,7 +136,7 @@ fn guard_error(gpu: &Gpu, run: &Run, model: &Model, guard: Guard, id: u32, step:
     let time = step as f64 * model.time_step;
     let v = |a: [f32; 4]| [a[0] as f64, a[1] as f64, a[2] as f64];
     match guard {
-        Guard::LeftDomain => RunError::left_domain(model, time, step, id, v(p.pos_radius)),
+        Guard::LeftDomain => RunError::left_domain(model, time, step, id, p.position()),
         Guard::TooFast => {
             let speed = v(p.vel_mass).iter().map(|c| c * c).sum::<f64>().sqrt();
             RunError::too_fast(model, time, step, id, speed, p.vel_mass[3] as f64)
@@ -249,7 +249,7 @@ pub(crate) fn fill_state(gpu: &Gpu, run: &Run, fields: Fields, state: &mut State
                 Vec::new()
             }
         };
-        state.positions = pick(fields.positions, &|p| v3(p.pos_radius));
+        state.positions = pick(fields.positions, &|p| p.position());
         state.velocities = pick(fields.velocities, &|p| v3(p.vel_mass));
         state.angular_velocities = pick(fields.angular_velocities, &|p| v3(p.omega_inertia));
         if fields.orientations {
@@ -309,8 +309,7 @@ pub(crate) fn wall_loads(gpu: &Gpu, run: &Run, model: &Model) -> WallLoads {
                     torque: wide(h.torque),
                 })
                 .collect();
-            let p = ps[i].pos_radius;
-            (wide([p[0], p[1], p[2]]), recorded)
+            (ps[i].position(), recorded)
         })
         .collect();
     let mut loads = dem_core::wall_loads::sum(

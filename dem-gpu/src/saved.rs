@@ -327,7 +327,7 @@ fn same_particle(
         .unwrap_or(NONE);
     let same = init.material as u32 == i.material
         && shape == i.shape
-        && init.radius as f32 == p.pos_radius[3]
+        && init.radius as f32 == p.centre_radius[3]
         && init.mass as f32 == p.vel_mass[3];
     if !same {
         return Err(another_scene(

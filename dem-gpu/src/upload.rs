@@ -19,6 +19,7 @@ use dem_core::physics::integrator::Integrator;
 use dem_core::physics::pair_law::pair_laws as pair_laws_of;
 use dem_core::physics::wall_grid::WallGrid;
 use dem_core::physics::wall_motion::WallMotion;
+use dem_core::position::{element_origin, Position, VoxelPos};
 use dem_core::scene::OnBreach;
 
 /// Tangential springs kept per particle (Cundall-Strack scenes only).
@@ -281,6 +282,8 @@ fn params(model: &Model, slots: u32, walls: usize, grid: Grid) -> Params {
             .max()
             .map(|x| x.min(f32::MAX as f64) as f32),
         warn_only: (model.guards.on_breach == OnBreach::Warn) as u32,
+        voxel: model.voxel_size() as f32,
+        _pad_voxel: [0; 3],
     }
 }
 
@@ -312,7 +315,10 @@ pub(crate) fn upload(
     let all: Vec<&ParticleInit> = particles.iter().chain(&pending).collect();
     let slots = (all.len() as u32).max(1);
     let contents = Contents {
-        particles: all.iter().map(|p| particle(p)).collect(),
+        particles: all
+            .iter()
+            .map(|p| particle(p, model.voxel_size()))
+            .collect(),
         infos: all
             .iter()
             .enumerate()
@@ -536,16 +542,14 @@ pub(crate) fn workgroup_count(threads: u32) -> u32 {
     x * y
 }
 
-fn particle(p: &ParticleInit) -> Particle {
+/// A particle as the device holds it, its position in voxels of size `voxel`
+/// (dem-core `position`: the CPU's f32 path holds the same bits).
+fn particle(p: &ParticleInit, voxel: f64) -> Particle {
     let q = p.orientation.quaternion();
     let f = |v: f64| v as f32;
+    let place = VoxelPos::from_f64(p.position.into(), voxel);
     Particle {
-        pos_radius: [
-            f(p.position.x),
-            f(p.position.y),
-            f(p.position.z),
-            f(p.radius),
-        ],
+        centre_radius: [place.centre.x, place.centre.y, place.centre.z, f(p.radius)],
         vel_mass: [f(p.velocity.x), f(p.velocity.y), f(p.velocity.z), f(p.mass)],
         omega_inertia: [
             f(p.angular_velocity.x),
@@ -554,6 +558,7 @@ fn particle(p: &ParticleInit) -> Particle {
             f(p.inertia.mean()),
         ],
         orient: [f(q.i), f(q.j), f(q.k), f(q.w)],
+        offset: [place.offset.x, place.offset.y, place.offset.z, 0.0],
     }
 }
 
@@ -668,7 +673,7 @@ fn wall_grid_words(model: &Model, particles: &[Particle]) -> Vec<u32> {
     }
     let reach = particles
         .iter()
-        .map(|p| f64::from(p.pos_radius[3]))
+        .map(|p| f64::from(p.centre_radius[3]))
         .fold(model.max_radius(), f64::max);
     WallGrid::build(&elements, reach).device_words()
 }
@@ -756,19 +761,21 @@ fn wall_elements(model: &Model) -> (Vec<Wall>, Vec<[f32; 4]>) {
             None => 0,
         })
         .collect();
+    let voxel = model.voxel_size();
     for (w, e) in &device_elements(model) {
         let wall = &model.walls[*w];
         let removed = removed_step(wall.removed_at, model.time_step);
         let material = wall.material.map_or(0, |m| m as u32 + 1);
         let pose = poses[*w];
-        walls.push(match e {
+        // Points relative to the element's origin, as the CPU holds them (walls.rs).
+        let o = nalgebra::Vector3::from(element_origin(e));
+        let origin = VoxelPos::from_f64(o.into(), voxel);
+        let local = |v: &nalgebra::Vector3<f64>| f3(&(v - o));
+        let mut device = match e {
             WallElement::Plane { point, normal } => Wall {
                 normal: f3(normal),
                 kind: 0,
-                point: f3(point),
-                removed_step: removed,
-                material,
-                pose,
+                point: local(point),
                 ..Wall::default()
             },
             WallElement::Polygon {
@@ -777,21 +784,25 @@ fn wall_elements(model: &Model) -> (Vec<Wall>, Vec<[f32; 4]>) {
             } => {
                 let first = vertices.len() as u32;
                 vertices.extend(vs.iter().map(|v| {
-                    let [x, y, z] = f3(v);
+                    let [x, y, z] = local(v);
                     [x, y, z, 0.0]
                 }));
                 Wall {
                     normal: f3(normal),
                     kind: 1,
-                    point: f3(&vs[0]),
+                    point: local(&vs[0]),
                     first,
                     count: vs.len() as u32,
-                    removed_step: removed,
-                    material,
-                    pose,
+                    ..Wall::default()
                 }
             }
-        });
+        };
+        device.removed_step = removed;
+        device.material = material;
+        device.pose = pose;
+        device.origin_centre = origin.centre.into();
+        device.origin_offset = origin.offset.into();
+        walls.push(device);
     }
     (walls, vertices)
 }

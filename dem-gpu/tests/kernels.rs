@@ -2053,7 +2053,7 @@ fn drift_and_its_quaternion_update_agree_with_the_rust_integrator() {
     let Some(r) = int_check("drift", |check, i, c, out| {
         let mut pos = c.pos;
         let mut orient = na_quat(&c.orient);
-        integrator::drift(&mut pos, &mut orient, &c.vel, &c.omega, c.dt);
+        integrator::drift(&mut pos, &mut orient, &c.vel, &c.omega, c.dt, 1.0);
         let tag = format!("{i} ({})", c.regime);
         check.vec(
             i,
@@ -2425,7 +2425,7 @@ fn symplectic_euler_kicks_and_steps_like_its_rust_twin() {
         for _ in 0..EULER_STEPS {
             let z = Vector3::zeros();
             integrator::half_kick(&mut v, &mut spin, &f, &z, 1.0, 1.0, before as f32 * dt);
-            integrator::drift(&mut x, &mut q, &v, &spin, dt);
+            integrator::drift(&mut x, &mut q, &v, &spin, dt, 1.0);
             f = x * (-w * w);
         }
         // Each step rounds x and v by a few ulp and a fused multiply-add may

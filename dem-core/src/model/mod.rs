@@ -217,6 +217,20 @@ impl Model {
         self.all_particles().map(|p| p.radius).fold(0.0, f64::max)
     }
 
+    /// The voxel of an f32 position (dem-core `position`): the largest power
+    /// of two not above the smallest bounding diameter of any particle's
+    /// shape, m. From the shapes, not the particles, so that a model without
+    /// its particles (a backend's own copy, a resumed run's) has the voxel of
+    /// the run.
+    pub fn voxel_size(&self) -> f64 {
+        let smallest = self
+            .shapes
+            .iter()
+            .map(|s| s.bounding_radius())
+            .fold(f64::INFINITY, f64::min);
+        crate::position::voxel_size(2.0 * smallest)
+    }
+
     /// The particles there at the start, then those poured in, in id order.
     pub fn all_particles(&self) -> impl Iterator<Item = &ParticleInit> {
         self.particles

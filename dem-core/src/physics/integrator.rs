@@ -10,6 +10,7 @@
 //! positions (the leapfrog); they differ in the first kick and in the velocity
 //! reported at the end of a step. docs/PHYSICS.md, "Integrators".
 
+use crate::position::Position;
 use crate::real::Real;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -52,16 +53,18 @@ pub fn half_kick<R: Real>(
     *omega += torque * (inv_inertia * half_dt);
 }
 
-/// Drift: x += v dt, and the orientation turned by w dt (world-frame w).
+/// Drift: x += v dt (in voxels of size `voxel` for an f32 position), and the
+/// orientation turned by w dt (world-frame w).
 #[inline(always)]
-pub fn drift<R: Real>(
-    pos: &mut Vector3<R>,
+pub fn drift<R: Real, P: Position<R>>(
+    pos: &mut P,
     orient: &mut UnitQuaternion<R>,
     vel: &Vector3<R>,
     omega: &Vector3<R>,
     dt: R,
+    voxel: R,
 ) {
-    *pos += vel * dt;
+    pos.advance(&(vel * dt), voxel);
     if *omega != Vector3::zeros() {
         let turn = turn_by(omega * dt);
         // Renormalise: products of unit quaternions drift off unit length in floating point.
@@ -157,7 +160,7 @@ mod tests {
         let dt = 1e-3;
         for _ in 0..1000 {
             half_kick(&mut v, &mut w, &g, &Vector3::zeros(), 1.0, 1.0, dt / 2.0);
-            drift(&mut x, &mut q, &v, &w, dt);
+            drift(&mut x, &mut q, &v, &w, dt, 1.0);
             half_kick(&mut v, &mut w, &g, &Vector3::zeros(), 1.0, 1.0, dt / 2.0);
         }
         assert_relative_eq!(x, Vector3::new(1.0, 0.0, 2.0 - 9.81 / 2.0), epsilon = 1e-10);
@@ -181,7 +184,7 @@ mod tests {
             Vector3::zeros(),
         );
         half_kick(v, &mut w, a, &z, 1.0, 1.0, before * dt);
-        drift(x, &mut q, v, &w, dt);
+        drift(x, &mut q, v, &w, dt, 1.0);
         *a = accel(x);
         if after > 0.0 {
             half_kick(v, &mut w, a, &z, 1.0, 1.0, after * dt);
@@ -280,7 +283,7 @@ mod tests {
         let mut q = UnitQuaternion::identity();
         let mut x = Vector3::zeros();
         for _ in 0..1000 {
-            drift(&mut x, &mut q, &Vector3::zeros(), &w, 1e-3);
+            drift(&mut x, &mut q, &Vector3::zeros(), &w, 1e-3, 1.0);
         }
         assert_relative_eq!(q.angle(), 2.0, epsilon = 1e-9);
         assert_relative_eq!(q.norm(), 1.0, epsilon = 1e-15);
@@ -365,7 +368,7 @@ mod tests {
         let mut x = Vector3::zeros();
         for _ in 0..1000 {
             free_rotation(&mut q1, &mut w1, &i, 1e-3);
-            drift(&mut x, &mut q2, &Vector3::zeros(), &w2, 1e-3);
+            drift(&mut x, &mut q2, &Vector3::zeros(), &w2, 1e-3, 1.0);
         }
         assert_relative_eq!(w1, w2, epsilon = 1e-12);
         assert!(q1.angle_to(&q2) < 5e-5, "{}", q1.angle_to(&q2));

@@ -36,13 +36,21 @@ struct Params {
     two_max_kinetic: f32,
     domain_max: vec3<f32>,
     warn_only: u32,
+    // The voxel of the positions (position.wgsl), m.
+    voxel: f32,
+    _pad_voxel0: u32,
+    _pad_voxel1: u32,
+    _pad_voxel2: u32,
 }
 
+// The position is a voxel's centre and an offset from it (position.wgsl);
+// offset.w is unused.
 struct Particle {
-    pos_radius: vec4<f32>,
+    centre_radius: vec4<f32>,
     vel_mass: vec4<f32>,
     omega_inertia: vec4<f32>,
     orient: vec4<f32>,
+    offset: vec4<f32>,
 }
 
 struct Info {
@@ -81,6 +89,12 @@ struct Wall {
     material: u32,
     // The wall's column of the pose table plus one; 0: a fixed wall.
     pose: u32,
+    // The origin of the element's frame (position.wgsl): `point` and the
+    // vertices are relative to it.
+    origin_centre: vec3<f32>,
+    _pad_origin0: u32,
+    origin_offset: vec3<f32>,
+    _pad_origin1: u32,
 }
 
 // The moving walls' poses (WallPose: wall_motion.wgsl), one row of `moving`
@@ -189,6 +203,21 @@ struct WallHit {
 const NONE: u32 = 0xffffffffu;
 const SPHERE: u32 = 0xffffffffu;
 const WALL_KEY: u32 = 0x80000000u;
+
+// A particle's position (position.wgsl), and rounded to f32 for cells,
+// sinks, bounds and energies, which need no more than that.
+fn particle_place(p: Particle) -> VoxelPos {
+    return VoxelPos(p.centre_radius.xyz, p.offset.xyz);
+}
+
+fn particle_position(p: Particle) -> vec3<f32> {
+    return voxel_approx(particle_place(p));
+}
+
+// b's centre less a's, accurate to the spacing of the difference.
+fn particle_relative(a: Particle, b: Particle) -> vec3<f32> {
+    return voxel_relative(particle_place(a), particle_place(b));
+}
 
 fn thread_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return gid.x + gid.y * nwg.x * 64u;

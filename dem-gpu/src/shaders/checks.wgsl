@@ -71,7 +71,7 @@ fn kinetic_energy(p: Particle, shape: u32) -> f32 {
 }
 
 fn potential_energy(p: Particle) -> f32 {
-    return -(p.vel_mass.w * dot(params.gravity, p.pos_radius.xyz));
+    return -(p.vel_mass.w * dot(params.gravity, particle_position(p)));
 }
 
 // Per-workgroup sums of (kinetic energy, potential energy, contacts, particles).

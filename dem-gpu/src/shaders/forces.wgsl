@@ -53,11 +53,11 @@ fn keep_spring(i: u32, sum: ptr<function, Sum>, key: u32, xi: vec3<f32>) {
     (*sum).springs += 1u;
 }
 
-// Geometry of two particles of which one at least is a polyhedron, a the lower id.
-fn shaped_contact(a: Particle, sa: u32, b: Particle, sb: u32) -> ContactGeometry {
-    let reach = a.pos_radius.w + b.pos_radius.w;
-    let d = a.pos_radius.xyz - b.pos_radius.xyz;
-    if (dot(d, d) >= reach * reach) {
+// Geometry of two particles of which one at least is a polyhedron, a the
+// lower id at the origin and b at `rel`.
+fn shaped_contact(a: Particle, sa: u32, b: Particle, sb: u32, rel: vec3<f32>) -> ContactGeometry {
+    let reach = a.centre_radius.w + b.centre_radius.w;
+    if (dot(rel, rel) >= reach * reach) {
         return no_contact();
     }
     // One call site per polyhedron function: each is large, and a shader
@@ -70,23 +70,29 @@ fn shaped_contact(a: Particle, sa: u32, b: Particle, sb: u32) -> ContactGeometry
         var poly = a;
         var ball = b;
         var shape = sa;
+        var at_poly = vec3<f32>(0.0);
+        var at_ball = rel;
         if (sphere_is_a) {
             poly = b;
             ball = a;
             shape = sb;
+            at_poly = rel;
+            at_ball = vec3<f32>(0.0);
         }
-        m = polyhedron_sphere(shape, poly.pos_radius.xyz, poly.orient, ball.pos_radius.xyz, ball.pos_radius.w);
+        m = polyhedron_sphere(shape, at_poly, poly.orient, at_ball, ball.centre_radius.w);
         if (sphere_is_a) {
             m.normal = -m.normal;
         }
     } else {
-        m = polyhedron_polyhedron(sa, a.pos_radius.xyz, a.orient, sb, b.pos_radius.xyz, b.orient);
+        m = polyhedron_polyhedron(sa, vec3<f32>(0.0), a.orient, sb, rel, b.orient);
     }
     return manifold_geometry(m);
 }
 
-fn body_of(p: Particle) -> Body {
-    return Body(p.pos_radius.xyz, p.vel_mass.w, p.vel_mass.xyz, p.omega_inertia.w, p.omega_inertia.xyz);
+// The particle as the contact law sees it, its centre at `pos` in the
+// contact's frame (the CPU's `body_at`).
+fn body_at(p: Particle, pos: vec3<f32>) -> Body {
+    return Body(pos, p.vel_mass.w, p.vel_mass.xyz, p.omega_inertia.w, p.omega_inertia.xyz);
 }
 
 fn resolve(law: PairLaw, m_eff: f32) -> ContactLaw {
@@ -111,11 +117,13 @@ fn add_pair(i: u32, me: Particle, mi: Info, j: u32, sum: ptr<function, Sum>) {
         b = me;
         ib = mi;
     }
+    // In a's frame: a at the origin, b at the relative vector (position.wgsl).
+    let rel = particle_relative(a, b);
     var geo: ContactGeometry;
     if (ia.shape == SPHERE && ib.shape == SPHERE) {
-        geo = sphere_sphere(a.pos_radius.xyz, a.pos_radius.w, b.pos_radius.xyz, b.pos_radius.w);
+        geo = sphere_sphere(vec3<f32>(0.0), a.centre_radius.w, rel, b.centre_radius.w);
     } else {
-        geo = shaped_contact(a, ia.shape, b, ib.shape);
+        geo = shaped_contact(a, ia.shape, b, ib.shape, rel);
     }
     if (!geo.hit) {
         return;
@@ -128,7 +136,7 @@ fn add_pair(i: u32, me: Particle, mi: Info, j: u32, sum: ptr<function, Sum>) {
     if (params.tangential == 1u) {
         spring = old_spring(i, oi.id);
     }
-    let f = contact_force(geo, body_of(a), body_of(b), false, m_eff, law, spring);
+    let f = contact_force(geo, body_at(a, vec3<f32>(0.0)), body_at(b, rel), false, m_eff, law, spring);
     if (params.tangential == 1u) {
         keep_spring(i, sum, oi.id, f.spring);
     }
@@ -136,7 +144,7 @@ fn add_pair(i: u32, me: Particle, mi: Info, j: u32, sum: ptr<function, Sum>) {
         (*sum).force += f.force_on_a;
         (*sum).torque += f.torque_on_a;
         (*sum).contacts += 1u;
-        deeper(sum, geo.overlap / min(a.pos_radius.w, b.pos_radius.w), oi.id);
+        deeper(sum, geo.overlap / min(a.centre_radius.w, b.centre_radius.w), oi.id);
     } else {
         (*sum).force -= f.force_on_a;
         (*sum).torque += f.torque_on_b;
@@ -164,7 +172,7 @@ fn forces_gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     // body runs at least once), the contact functions then run once per
     // batch, not once per neighbour; on a GPU the lanes of a warp stay
     // together through them (docs/BENCHMARKS.md, "The GPU backend").
-    let c = cell_of_pos(me.pos_radius.xyz);
+    let c = cell_of_pos(particle_position(me));
     var batch: array<u32, GATHER_BATCH>;
     // The scan's place: the next of the 27 cells (dz, dy, dx from -1 to 1,
     // dx fastest), and the current cell's remaining range in `sorted`.
@@ -188,15 +196,15 @@ fn forces_gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             }
             let j = sorted[k];
             k += 1u;
-            let other = particles[j].pos_radius;
-            if (j == i || any(cell_of_pos(other.xyz) != cc)) {
+            let other = particles[j];
+            if (j == i || any(cell_of_pos(particle_position(other)) != cc)) {
                 continue;
             }
             // The test every contact function starts with (the bounding
             // spheres apart: no contact), in the same arithmetic (written
             // as its negation so that a NaN passes on, as it did).
-            let d = me.pos_radius.xyz - other.xyz;
-            let reach = me.pos_radius.w + other.w;
+            let d = particle_relative(other, me);
+            let reach = me.centre_radius.w + other.centre_radius.w;
             if (!(dot(d, d) >= reach * reach)) {
                 batch[n_batch] = j;
                 n_batch += 1u;

@@ -21,7 +21,9 @@ fn integrate_clock() {
 // isotropic kick, or the spin kick of a body whose moments differ.
 fn kick(p: Particle, f: Force, per_mass: vec4<f32>, half_dt: f32) -> Motion {
     let mass = p.vel_mass.w;
-    var m = Motion(p.pos_radius.xyz, p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
+    // The drift moves `pos` from the origin: it comes out as the step's
+    // displacement, which the voxels then take (position.wgsl).
+    var m = Motion(vec3<f32>(0.0), p.vel_mass.xyz, p.omega_inertia.xyz, p.orient);
     if (per_mass.w == 0.0) {
         return half_kick(m, f.force, f.torque, 1.0 / mass, 1.0 / p.omega_inertia.w, half_dt);
     }
@@ -47,9 +49,11 @@ fn integrate_kick_drift(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
         m.pos = m.pos + m.vel * params.dt;
         m = free_rotation(m, per_mass.xyz * mass, params.dt);
     }
-    particles[i] = Particle(vec4<f32>(m.pos, p.pos_radius.w), vec4<f32>(m.vel, mass),
-                            vec4<f32>(m.omega, p.omega_inertia.w), m.orient);
-    if (!(finite(m.pos) && finite(m.vel) && finite(m.omega))) {
+    let place = voxel_advance(particle_place(p), m.pos, params.voxel);
+    particles[i] = Particle(vec4<f32>(place.centre, p.centre_radius.w), vec4<f32>(m.vel, mass),
+                            vec4<f32>(m.omega, p.omega_inertia.w), m.orient,
+                            vec4<f32>(place.offset, 0.0));
+    if (!(finite(voxel_approx(place)) && finite(m.vel) && finite(m.omega))) {
         flag_non_finite(info[i].id);
     }
 }
@@ -80,7 +84,7 @@ fn integrate_kick_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     if (!finite_state) {
         flag_non_finite(info[i].id);
     } else {
-        check_guards(info[i].id, p.pos_radius.xyz, vel, mass);
+        check_guards(info[i].id, particle_position(p), vel, mass);
     }
     check_overlap(f);
 }

@@ -19,12 +19,28 @@ fn wall_pose_now(e: u32) -> WallPose {
     return wall_poses.rows[row * wall_poses.moving + walls[e].pose - 1u];
 }
 
-// World point p in the frame of element e's wall.
-fn wall_frame_point(e: u32, p: vec3<f32>) -> vec3<f32> {
+// The origin of element e's frame (its point and vertices are relative to it).
+fn wall_origin(e: u32) -> VoxelPos {
+    return VoxelPos(walls[e].origin_centre, walls[e].origin_offset);
+}
+
+// Particle me's centre in element e's frame: a difference of positions
+// (position.wgsl) for a fixed wall; in the wall's frame from the rounded
+// position for a moving one (the CPU's Walls::in_frame).
+fn wall_local(e: u32, me: Particle) -> vec3<f32> {
     if (!wall_moves(e)) {
-        return p;
+        return voxel_relative(wall_origin(e), particle_place(me));
     }
-    return pose_to_frame(wall_pose_now(e), p);
+    return pose_to_frame(wall_pose_now(e), particle_position(me)) - voxel_approx(wall_origin(e));
+}
+
+// The point q from particle me's centre, in element e's frame (the CPU's
+// Walls::point_in_frame).
+fn wall_local_point(e: u32, me: Particle, q: vec3<f32>) -> vec3<f32> {
+    if (!wall_moves(e)) {
+        return voxel_relative(wall_origin(e), particle_place(me)) + q;
+    }
+    return pose_to_frame(wall_pose_now(e), particle_position(me) + q) - voxel_approx(wall_origin(e));
 }
 
 // A body's orientation q in the frame of element e's wall.
@@ -35,29 +51,42 @@ fn wall_frame_orient(e: u32, q: vec4<f32>) -> vec4<f32> {
     return pose_orient_to_frame(wall_pose_now(e), q);
 }
 
-// A sphere's contact with element e, found in its wall's frame, in the world.
-fn wall_geometry_to_world(e: u32, geo: ContactGeometry) -> ContactGeometry {
-    if (!wall_moves(e) || !geo.hit) {
+// A sphere's contact with element e, found in its frame with the particle
+// at `at`, in the particle's frame (its centre at the origin, the world's axes).
+fn wall_geometry_to_particle(e: u32, geo: ContactGeometry, at: vec3<f32>) -> ContactGeometry {
+    if (!geo.hit) {
         return geo;
     }
-    return pose_geometry_to_world(wall_pose_now(e), geo);
+    var out = geo;
+    out.point = geo.point - at;
+    if (wall_moves(e)) {
+        out = pose_geometry_to_world(wall_pose_now(e), out);
+    }
+    return out;
 }
 
-// A polyhedron's contact with element e, found in its wall's frame, in the world.
-fn wall_manifold_to_world(e: u32, m: Manifold) -> Manifold {
-    if (!wall_moves(e) || !m.hit) {
+// A polyhedron's contact with element e, found in its frame with the
+// particle at `at`, in the particle's frame (the CPU's Manifold::shifted).
+fn wall_manifold_to_particle(e: u32, m: Manifold, at: vec3<f32>) -> Manifold {
+    if (!m.hit) {
         return m;
     }
-    return pose_manifold_to_world(wall_pose_now(e), m);
+    var out = m;
+    out.weighted_sum = m.weighted_sum - at * m.weight;
+    out.patch_moment = m.patch_moment - at * m.patch_weight;
+    if (wall_moves(e)) {
+        out = pose_manifold_to_world(wall_pose_now(e), out);
+    }
+    return out;
 }
 
 // The particle as the contact law sees it against element e: from the wall's
 // surface at the contact point (its velocity less the surface's, its spin
 // unchanged), so that the fixed wall's rule applies (the CPU's add_special_contact).
 fn body_against_wall(e: u32, me: Particle, point: vec3<f32>) -> Body {
-    var body = body_of(me);
+    var body = body_at(me, vec3<f32>(0.0));
     if (wall_moves(e)) {
-        body.vel -= pose_velocity_at(wall_pose_now(e), point);
+        body.vel -= pose_velocity_at(wall_pose_now(e), particle_position(me) + point);
     }
     return body;
 }

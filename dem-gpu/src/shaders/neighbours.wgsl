@@ -39,7 +39,7 @@ fn neighbours_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_
         cell_of[i] = NONE;
         return;
     }
-    let b = bucket(cell_of_pos(particles[i].pos_radius.xyz));
+    let b = bucket(cell_of_pos(particle_position(particles[i])));
     cell_of[i] = b;
     atomicAdd(&cell_count[b], 1u);
 }

@@ -27,6 +27,11 @@ fn pour_due_end(s: u32) -> u32 {
     return k;
 }
 
+// A particle's bounding sphere (centre, radius).
+fn placed_sphere(p: Particle) -> vec4<f32> {
+    return vec4<f32>(particle_position(p), p.centre_radius.w);
+}
+
 // Whether two spheres (centre, radius) overlap: the CPU's place-taken test.
 fn pour_overlap(a: vec4<f32>, b: vec4<f32>) -> bool {
     let d = a.xyz - b.xyz;
@@ -48,10 +53,10 @@ fn integrate_pour_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     if (end == next) {
         return;
     }
-    let me = particles[i].pos_radius;
+    let me = placed_sphere(particles[i]);
     if (info[i].alive != 0u) {
         for (var j = next; j < end; j++) {
-            if (pour_overlap(me, particles[pour_slot(j)].pos_radius)) {
+            if (pour_overlap(me, placed_sphere(particles[pour_slot(j)]))) {
                 atomicMin(&status.pour_blocked, j);
                 return;
             }
@@ -64,7 +69,7 @@ fn integrate_pour_check(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(
     }
     let mine = i - base;
     for (var j = next; j < mine; j++) {
-        if (pour_overlap(me, particles[pour_slot(j)].pos_radius)) {
+        if (pour_overlap(me, placed_sphere(particles[pour_slot(j)]))) {
             atomicMin(&status.pour_blocked, mine);
             return;
         }

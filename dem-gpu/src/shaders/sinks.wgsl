@@ -11,9 +11,10 @@ fn sinks_remove(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_work
         return;
     }
     let p = particles[i];
+    let x = particle_position(p);
     var behind = false;
     for (var s = 0u; s < params.n_sinks; s++) {
-        if (dot(p.pos_radius.xyz - sinks[s].point.xyz, sinks[s].normal.xyz) < 0.0) {
+        if (dot(x - sinks[s].point.xyz, sinks[s].normal.xyz) < 0.0) {
             behind = true;
         }
     }

@@ -47,20 +47,21 @@ fn pose_orient_to_frame(pose: WallPose, q: vec4<f32>) -> vec4<f32> {
     return quat_mul(vec4<f32>(-pose.turn.xyz, pose.turn.w), q);
 }
 
-// A contact found in the wall's frame, in the world.
+// A contact found along the wall's axes, its point from the particle's
+// centre, along the world's (the CPU's `to_world`).
 fn pose_geometry_to_world(pose: WallPose, geo: ContactGeometry) -> ContactGeometry {
     var out = geo;
     out.normal = pose_vector_to_world(pose, geo.normal);
-    out.point = pose_point_to_world(pose, geo.point);
+    out.point = pose_vector_to_world(pose, geo.point);
     return out;
 }
 
-// A polyhedron's contact pieces found in the wall's frame, in the world
-// (their sums of points move with the points: sum d p -> R sum d p + shift sum d).
+// A polyhedron's contact pieces found along the wall's axes, their points
+// from the particle's centre, along the world's.
 fn pose_manifold_to_world(pose: WallPose, m: Manifold) -> Manifold {
     var out = m;
     out.normal = pose_vector_to_world(pose, m.normal);
-    out.weighted_sum = pose_vector_to_world(pose, m.weighted_sum) + pose.shift.xyz * m.weight;
-    out.patch_moment = pose_vector_to_world(pose, m.patch_moment) + pose.shift.xyz * m.patch_weight;
+    out.weighted_sum = pose_vector_to_world(pose, m.weighted_sum);
+    out.patch_moment = pose_vector_to_world(pose, m.patch_moment);
     return out;
 }

@@ -3,8 +3,11 @@
 // the CPU's wall contacts are (dem-cpu/src/walls.rs, add_walls; dem-core/src/physics/geometry.rs
 // for the element geometry, in sphere_contact.wgsl and
 // polyhedron_contact.wgsl). The elements near a particle come from the wall
-// grid (wall_grid.wgsl), in element order; a moving wall's element is tested
-// in its wall's frame (moving_walls.wgsl). Reads walls, wall_vertices,
+// grid (wall_grid.wgsl), in element order; each element is tested in its own
+// frame, the particle placed there by a difference of positions
+// (position.wgsl), a moving wall's in its wall's frame (moving_walls.wgsl),
+// and each contact is brought to the particle's frame (its centre at the
+// origin) before the rules that compare contacts of different elements. Reads walls, wall_vertices,
 // wall_grid, wall_poses, laws, springs_old, status.step (gates, poses); adds
 // to the particle's Sum (forces.wgsl), writes springs_new and status (capacity).
 
@@ -37,7 +40,7 @@ fn add_wall_contact(i: u32, me: Particle, mi: Info, e: u32, geo: ContactGeometry
     (*sum).force += f.force_on_a;
     (*sum).torque += f.torque_on_a;
     (*sum).contacts += 1u;
-    deeper(sum, geo.overlap / me.pos_radius.w, key);
+    deeper(sum, geo.overlap / me.centre_radius.w, key);
     record_wall_hit(i, e, f);
 }
 
@@ -64,8 +67,8 @@ struct WallTouch {
 // point is not on a polygon already touched by its face, nor the point of a
 // touch already counted.
 fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
-    let pos = me.pos_radius.xyz;
-    let r = me.pos_radius.w;
+    let pos = particle_position(me);
+    let r = me.centre_radius.w;
     var touches: array<WallTouch, 8>;
     var count = 0u;
     var poly: Polygon;
@@ -80,7 +83,7 @@ fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
         }
         let w = walls[e];
         var t = WallTouch(e, no_contact(), REGION_FACE);
-        let at = wall_frame_point(e, pos);
+        let at = wall_local(e, me);
         if (w.kind == 0u) {
             t.geo = sphere_plane(at, r, w.point, w.normal);
         } else {
@@ -89,7 +92,7 @@ fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
             t.geo = touch.geo;
             t.region = touch.region;
         }
-        t.geo = wall_geometry_to_world(e, t.geo);
+        t.geo = wall_geometry_to_particle(e, t.geo, at);
         if (t.geo.hit) {
             if (count == MAX_WALL_TOUCHES) {
                 atomicMin(&status.capacity_id, mi.id);
@@ -124,7 +127,7 @@ fn add_sphere_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>) {
                 var on_touched_face = false;
                 if (!is_face && kt.region == REGION_FACE && walls[kt.element].kind == 1u) {
                     let n = load_polygon(kt.element, &poly);
-                    let qk_frame = wall_frame_point(kt.element, q);
+                    let qk_frame = wall_local_point(kt.element, me, q);
                     on_touched_face = point_on_polygon(qk_frame, &poly, n, walls[kt.element].normal, tol);
                 }
                 if (dot(dq, dq) <= tol * tol || on_touched_face) {
@@ -158,9 +161,9 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
     var poly: Polygon;
     var batch: array<u32, GATHER_BATCH>;
     let parallel = 1.0 - 1e-6;
-    let pos = me.pos_radius.xyz;
+    let pos = particle_position(me);
     // A hair beyond the bounding radius: a vertex at it may touch after rounding.
-    let r = me.pos_radius.w * (1.0 + 1e-5);
+    let r = me.centre_radius.w * (1.0 + 1e-5);
     var cursor = wall_cursor(pos);
     var e = wall_next(&cursor);
     var full = false;
@@ -169,7 +172,7 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
         while (n_batch < GATHER_BATCH && e != NONE) {
             let w = walls[e];
             var near = wall_present(e);
-            let at = wall_frame_point(e, pos);
+            let at = wall_local(e, me);
             if (w.kind == 0u) {
                 near = near && !(dot(at - w.point, w.normal) >= r);
             } else {
@@ -187,7 +190,7 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
             let el = batch[b];
             let w = walls[el];
             var m: Manifold;
-            let at = wall_frame_point(el, pos);
+            let at = wall_local(el, me);
             let turned = wall_frame_orient(el, me.orient);
             if (w.kind == 0u) {
                 m = polyhedron_plane(mi.shape, at, turned, w.point, w.normal);
@@ -195,7 +198,7 @@ fn add_polyhedron_walls(i: u32, me: Particle, mi: Info, sum: ptr<function, Sum>)
                 let n = load_polygon(el, &poly);
                 m = polyhedron_polygon(mi.shape, at, turned, &poly, n, w.normal);
             }
-            m = wall_manifold_to_world(el, m);
+            m = wall_manifold_to_particle(el, m, at);
             if (!m.hit) {
                 continue;
             }

@@ -191,6 +191,16 @@ impl<R: Real> Manifold<R> {
         }
     }
 
+    /// The same contact in a frame whose origin is at `-by` in this one (its
+    /// points moved by `by`).
+    pub fn shifted(&self, by: &Vector3<R>) -> Manifold<R> {
+        Manifold {
+            weighted_sum: self.weighted_sum + by * self.weight,
+            patch_moment: self.patch_moment + by * self.patch_weight,
+            ..*self
+        }
+    }
+
     /// Adds the points of another piece of the same contact (same normal).
     /// The patch integrals add exactly, so a face split over two triangles
     /// gives the force point of the whole face.

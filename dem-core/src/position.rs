@@ -1,0 +1,286 @@
+//! Where a particle is, in the backend's real type, so that nearby positions
+//! subtract accurately.
+//!
+//! In f64 a position is a plain vector. In f32 an absolute coordinate is
+//! resolved only to its f32 spacing (3e-8 to 6e-8 m at 0.3 to 0.6 m), coarser
+//! than a resting bead's overlap (m g / k = 1.3e-8 m in the lab hopper), so a
+//! settled bed's contacts would sit at the edge of what f32 can see. Chrono's
+//! DEM-Engine stores an integer voxel index and a position inside the voxel;
+//! here ([`VoxelPos`]) the voxel is stored as its centre, an f32 multiple of a
+//! power-of-two voxel size `V` (exact while |x| < 2^24 V: 67 km at V = 4 mm),
+//! plus an f32 offset in [-V/2, V/2). Two voxel centres subtract exactly;
+//! the offsets are resolved to f32 spacing at V/2; so a relative vector of
+//! length d carries rounding at the f32 spacing of d and V, not of |x|
+//! (docs/COMPARE.md, "Check 1"). Nothing here needs exact floating-point
+//! tricks: every operation's error is bounded by the spacing of its own small
+//! result, whatever a compiler fuses, which is why the same arithmetic holds
+//! on any GPU (shaders/position.wgsl is the twin).
+//!
+//! The pair (centre, offset) is a function of the position alone: an offset
+//! leaving [-V/2, V/2) moves to the next voxel at once, so a state saved as
+//! f64 (`to_f64`, exact: the centre and offset add exactly in f64) reads back
+//! as the same bits.
+
+use crate::real::{vec_of, vec_to_f64, Real};
+use nalgebra::Vector3;
+
+/// A particle's position in a backend's real type `R`.
+pub trait Position<R: Real>: Copy + std::fmt::Debug + PartialEq + Send + Sync + 'static {
+    /// The position `x` (m) with voxels of size `voxel` (a power of two, m).
+    fn from_f64(x: [f64; 3], voxel: f64) -> Self;
+    /// The position in f64, exactly as held.
+    fn to_f64(&self) -> [f64; 3];
+    /// The position rounded to `R`: for cells, sinks, bounds and energies, which
+    /// need no more than its own spacing.
+    fn approx(&self) -> Vector3<R>;
+    /// `to - self`, accurate to the spacing of the result, not of the positions.
+    fn to(&self, to: &Self) -> Vector3<R>;
+    /// Moves the position by `dx` (a step's drift).
+    fn advance(&mut self, dx: &Vector3<R>, voxel: R);
+    /// Where a contact of this body with `other` is evaluated: the two centres
+    /// in one frame. f32: this body at the origin, the other at the relative
+    /// vector; f64 (whose spacing resolves any contact anywhere): the world,
+    /// as the reference always computed it.
+    fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>);
+    /// Whether a wall element is held relative to its own origin
+    /// ([`element_origin`]) and a particle placed in that frame by a
+    /// difference of positions (f32), or both stay in the world frame (f64).
+    const ELEMENT_FRAMES: bool;
+}
+
+/// A plain vector: the f64 reference's positions (and plain f32, for tests
+/// that show what the voxels change).
+impl<R: Real> Position<R> for Vector3<R> {
+    #[inline(always)]
+    fn from_f64(x: [f64; 3], _voxel: f64) -> Self {
+        vec_of(x)
+    }
+    #[inline(always)]
+    fn to_f64(&self) -> [f64; 3] {
+        vec_to_f64(self)
+    }
+    #[inline(always)]
+    fn approx(&self) -> Vector3<R> {
+        *self
+    }
+    #[inline(always)]
+    fn to(&self, to: &Self) -> Vector3<R> {
+        to - self
+    }
+    #[inline(always)]
+    fn advance(&mut self, dx: &Vector3<R>, _voxel: R) {
+        *self += dx;
+    }
+    #[inline(always)]
+    fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>) {
+        (*self, *other)
+    }
+    const ELEMENT_FRAMES: bool = false;
+}
+
+/// An f32 position: a voxel's centre and the offset from it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VoxelPos {
+    /// A multiple of the voxel size, exact in f32.
+    pub centre: Vector3<f32>,
+    /// In [-V/2, V/2) on each axis.
+    pub offset: Vector3<f32>,
+}
+
+impl Position<f32> for VoxelPos {
+    fn from_f64(x: [f64; 3], voxel: f64) -> Self {
+        let mut p = VoxelPos::default();
+        for k in 0..3 {
+            // x / V and the floor are exact in f64; so is x - centre.
+            let centre = voxel * (x[k] / voxel + 0.5).floor();
+            p.centre[k] = centre as f32;
+            p.offset[k] = (x[k] - centre) as f32;
+        }
+        // Rounding to f32 may put an offset at V/2 exactly.
+        recentre(&mut p, voxel as f32);
+        p
+    }
+
+    #[inline(always)]
+    fn to_f64(&self) -> [f64; 3] {
+        [0, 1, 2].map(|k| self.centre[k] as f64 + self.offset[k] as f64)
+    }
+
+    #[inline(always)]
+    fn approx(&self) -> Vector3<f32> {
+        self.centre + self.offset
+    }
+
+    #[inline(always)]
+    fn to(&self, to: &Self) -> Vector3<f32> {
+        (to.centre - self.centre) + (to.offset - self.offset)
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, dx: &Vector3<f32>, voxel: f32) {
+        self.offset += dx;
+        recentre(self, voxel);
+    }
+
+    #[inline(always)]
+    fn pair_frame(&self, other: &Self) -> (Vector3<f32>, Vector3<f32>) {
+        (Vector3::zeros(), self.to(other))
+    }
+
+    const ELEMENT_FRAMES: bool = true;
+}
+
+/// Moves an offset outside [-V/2, V/2) into its voxel. Each subtraction is
+/// exact (the offset and V are within a factor of two), so no bit is lost;
+/// a step moves a particle far less than a voxel, so a loop runs once at most.
+/// A runaway jump of two voxels or more (which the guards then stop) is
+/// moved in one go, and a non-finite offset is left for the checks to find.
+#[inline(always)]
+fn recentre(p: &mut VoxelPos, voxel: f32) {
+    let half = 0.5 * voxel;
+    for k in 0..3 {
+        if !(p.offset[k].abs() < 2.0 * voxel) {
+            if !p.offset[k].is_finite() {
+                continue;
+            }
+            // Ties to even, as WGSL's round.
+            let n = (p.offset[k] / voxel).round_ties_even() * voxel;
+            p.offset[k] -= n;
+            p.centre[k] += n;
+        }
+        while p.offset[k] >= half {
+            p.offset[k] -= voxel;
+            p.centre[k] += voxel;
+        }
+        while p.offset[k] < -half {
+            p.offset[k] += voxel;
+            p.centre[k] -= voxel;
+        }
+    }
+}
+
+/// The voxel size for particles whose smallest bounding diameter is
+/// `min_diameter` (m): the largest power of two not above it, so that an
+/// offset is resolved at least as finely as the smallest relative vector of
+/// two touching particles (1 m without particles).
+pub fn voxel_size(min_diameter: f64) -> f64 {
+    if min_diameter.is_finite() && min_diameter > 0.0 {
+        2f64.powi(min_diameter.log2().floor() as i32)
+    } else {
+        1.0
+    }
+}
+
+/// Where a wall element's local frame sits: the mean of its vertices (a
+/// polygon) or its point (a plane). Its geometry is held relative to this, and
+/// a particle's position relative to it is taken as a difference of
+/// positions, so a contact is resolved at the spacing of the particle's
+/// distance from it (at most the element's size), not of |x|.
+pub fn element_origin(element: &crate::physics::geometry::WallElement<f64>) -> [f64; 3] {
+    use crate::physics::geometry::WallElement;
+    match element {
+        WallElement::Plane { point, .. } => (*point).into(),
+        WallElement::Polygon { vertices, .. } => {
+            let sum: Vector3<f64> = vertices.iter().sum();
+            (sum / vertices.len().max(1) as f64).into()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    const V: f64 = 1.0 / 256.0;
+
+    #[test]
+    fn voxels_are_powers_of_two_not_above_the_diameter() {
+        assert_eq!(voxel_size(0.008), 1.0 / 128.0);
+        assert_eq!(voxel_size(1.0 / 128.0), 1.0 / 128.0);
+        assert_eq!(voxel_size(0.3), 0.25);
+        assert_eq!(voxel_size(0.0), 1.0);
+        assert_eq!(voxel_size(f64::NAN), 1.0);
+    }
+
+    /// From f64 and back: within the f32 spacing of the offset (V/2: 7e-11 m
+    /// here), and the pair read back from its own f64 value is the same bits.
+    #[test]
+    fn an_f64_position_round_trips() {
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..10_000 {
+            let x = [0, 1, 2].map(|_| rng.range(-2.0, 2.0));
+            let p = VoxelPos::from_f64(x, V);
+            let back = p.to_f64();
+            for k in 0..3 {
+                assert!((back[k] - x[k]).abs() <= 0.5 * V * f32::EPSILON as f64 * 0.5);
+                assert!(p.offset[k] >= -0.5 * V as f32 && p.offset[k] < 0.5 * V as f32);
+                assert_eq!((p.centre[k] as f64 / V).fract(), 0.0);
+            }
+            assert_eq!(VoxelPos::from_f64(back, V), p, "at {x:?}");
+        }
+    }
+
+    /// Two beads 8 mm apart at 0.5 m: the relative vector is the f64 one to
+    /// the f32 spacing of 8 mm and of V (about 1e-9 m), where plain f32
+    /// coordinates are off by the spacing at 0.5 m (6e-8 m).
+    #[test]
+    fn nearby_positions_subtract_to_the_spacing_of_their_difference() {
+        let mut rng = SplitMix64::new(5);
+        let mut worst: f64 = 0.0;
+        let mut worst_plain: f64 = 0.0;
+        for _ in 0..10_000 {
+            let a = [0, 1, 2].map(|_| rng.range(0.3, 0.6));
+            let dir = [0, 1, 2].map(|_| rng.range(-1.0, 1.0));
+            let len = (dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]).sqrt();
+            let b = [0, 1, 2].map(|k| a[k] + 0.008 * dir[k] / len);
+            let exact = Vector3::from(b) - Vector3::from(a);
+            let rel = VoxelPos::from_f64(a, V).to(&VoxelPos::from_f64(b, V));
+            worst = worst.max((rel.cast::<f64>() - exact).amax());
+            let plain = Vector3::from(b).cast::<f32>() - Vector3::from(a).cast::<f32>();
+            worst_plain = worst_plain.max((plain.cast::<f64>() - exact).amax());
+        }
+        // Per component: two offsets (spacing at V/2, half each), their
+        // difference (half the spacing at V) and the sum (half the spacing at 8 mm).
+        let u = |x: f64| x * f32::EPSILON as f64;
+        let bound = u(0.5 * V) + 0.5 * u(V) + 0.5 * u(0.008);
+        assert!(worst <= bound, "{worst} > {bound}");
+        assert!(worst_plain > 20.0 * bound, "plain f32 {worst_plain}");
+    }
+
+    /// A drift far below the f32 spacing of |x| is kept, to the rounding of
+    /// each step's add at the offset's spacing (plain f32 loses it whole), and
+    /// a drift across voxels moves the centre exactly.
+    #[test]
+    fn small_drifts_accumulate_and_cross_voxels() {
+        let v = V as f32;
+        let mut p = VoxelPos::from_f64([0.45, 0.45, 0.45], V);
+        let mut plain = Vector3::new(0.45f32, 0.45, 0.45);
+        let dx = Vector3::new(1e-9f32, -1e-9, 0.0);
+        for _ in 0..1000 {
+            p.advance(&dx, v);
+            plain += dx;
+        }
+        let x = p.to_f64();
+        // 1000 adds, each rounded to half the spacing at V/2 at most.
+        let bound = 1000.0 * 0.5 * 0.5 * V * f32::EPSILON as f64 + 1e-15;
+        let moved = 1000.0 * 1e-9f32 as f64;
+        assert!((x[0] - 0.45 - moved).abs() < bound, "{}", x[0] - 0.45);
+        assert!((x[1] - 0.45 + moved).abs() < bound);
+        assert_eq!(plain.x, 0.45f32, "plain f32 keeps none of it");
+        let start = p.to_f64();
+        let step = Vector3::new(0.3 * v, -0.7 * v, 0.0);
+        for _ in 0..20 {
+            p.advance(&step, v);
+            for k in 0..3 {
+                assert!(p.offset[k] >= -0.5 * v && p.offset[k] < 0.5 * v);
+            }
+        }
+        let end = p.to_f64();
+        // Each add rounds at the spacing below V; each move to a voxel is exact.
+        let bound = 20.0 * 0.5 * V * f32::EPSILON as f64;
+        assert!((end[0] - start[0] - 20.0 * step.x as f64).abs() < bound);
+        assert!((end[1] - start[1] - 20.0 * step.y as f64).abs() < bound);
+        assert_eq!(VoxelPos::from_f64(end, V), p);
+    }
+}
