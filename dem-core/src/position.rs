@@ -42,6 +42,9 @@ pub trait Position<R: Real>: Copy + std::fmt::Debug + PartialEq + Send + Sync + 
     /// vector; f64 (whose spacing resolves any contact anywhere): the world,
     /// as the reference always computed it.
     fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>);
+    /// The position itself where it is a plain world vector (f64), so that a
+    /// hot loop reads it in place instead of copying it into a frame.
+    fn as_vector(&self) -> Option<&Vector3<R>>;
     /// Whether a wall element is held relative to its own origin
     /// ([`element_origin`]) and a particle placed in that frame by a
     /// difference of positions (f32), or both stay in the world frame (f64).
@@ -74,6 +77,10 @@ impl<R: Real> Position<R> for Vector3<R> {
     #[inline(always)]
     fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>) {
         (*self, *other)
+    }
+    #[inline(always)]
+    fn as_vector(&self) -> Option<&Vector3<R>> {
+        Some(self)
     }
     const ELEMENT_FRAMES: bool = false;
 }
@@ -125,6 +132,11 @@ impl Position<f32> for VoxelPos {
     #[inline(always)]
     fn pair_frame(&self, other: &Self) -> (Vector3<f32>, Vector3<f32>) {
         (Vector3::zeros(), self.to(other))
+    }
+
+    #[inline(always)]
+    fn as_vector(&self) -> Option<&Vector3<f32>> {
+        None
     }
 
     const ELEMENT_FRAMES: bool = true;

@@ -236,12 +236,20 @@ pub fn pair_contact<R: Real>(
     spring: Option<(&mut SpringSwap<R>, SpringKey)>,
     hint: Option<&mut SatHint>,
 ) -> Option<(ContactForce<R>, R)> {
-    let (at_a, at_b) = a.pos.pair_frame(&b.pos);
+    // f64 reads the positions in place (a copy per pair cost 1 % of a sphere step).
+    let frame;
+    let (at_a, at_b) = match (a.pos.as_vector(), b.pos.as_vector()) {
+        (Some(x), Some(y)) => (x, y),
+        _ => {
+            frame = a.pos.pair_frame(&b.pos);
+            (&frame.0, &frame.1)
+        }
+    };
     // Spheres straight to their rule: the hot loop of a sphere scene stays small.
     let geo = if a.is_sphere() && b.is_sphere() {
-        sphere_sphere(&at_a, a.radius, &at_b, b.radius)?
+        sphere_sphere(at_a, a.radius, at_b, b.radius)?
     } else {
-        shaped_contact(a, b, (&at_a, &at_b), shapes, hint)?
+        shaped_contact(a, b, (at_a, at_b), shapes, hint)?
     };
     let m_eff = effective_mass(a.mass, Some(b.mass));
     let law = laws.resolve(laws.pair(a.material, b.material), m_eff);
@@ -251,8 +259,8 @@ pub fn pair_contact<R: Real>(
         let spring = spring.map(|(w, key)| w.slot(key));
         contact_force(
             &geo,
-            &a.body_at(at_a),
-            Some(&b.body_at(at_b)),
+            &a.body_at(*at_a),
+            Some(&b.body_at(*at_b)),
             m_eff,
             &law,
             spring,
