@@ -97,11 +97,11 @@ pub struct VoxelPos {
 impl Position<f32> for VoxelPos {
     fn from_f64(x: [f64; 3], voxel: f64) -> Self {
         let mut p = VoxelPos::default();
-        for k in 0..3 {
+        for (k, x) in x.iter().enumerate() {
             // x / V and the floor are exact in f64; so is x - centre.
-            let centre = voxel * (x[k] / voxel + 0.5).floor();
+            let centre = voxel * (x / voxel + 0.5).floor();
             p.centre[k] = centre as f32;
-            p.offset[k] = (x[k] - centre) as f32;
+            p.offset[k] = (x - centre) as f32;
         }
         // Rounding to f32 may put an offset at V/2 exactly.
         recentre(&mut p, voxel as f32);
@@ -151,7 +151,8 @@ impl Position<f32> for VoxelPos {
 fn recentre(p: &mut VoxelPos, voxel: f32) {
     let half = 0.5 * voxel;
     for k in 0..3 {
-        if !(p.offset[k].abs() < 2.0 * voxel) {
+        // (Written so that a NaN takes this branch too, and is left there.)
+        if p.offset[k].abs() >= 2.0 * voxel || p.offset[k].is_nan() {
             if !p.offset[k].is_finite() {
                 continue;
             }
