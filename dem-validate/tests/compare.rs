@@ -1,9 +1,9 @@
 //! `dem-validate compare` from the command line: the CPU in f32 against the
-//! reference (no GPU needed), a self-test that shows the force check can fail,
-//! bad input, and the GPU candidate where there is a GPU
+//! reference (no GPU needed), self-tests that show the force check and the bulk
+//! check can fail, bad input, and the GPU candidate where there is a GPU
 //! (`dem_gpu::device::Gpu::for_tests`: skipped without one unless
-//! DEM_REQUIRE_GPU is set). Kept small: the whole file runs in well under a
-//! minute in release on 2 cores.
+//! DEM_REQUIRE_GPU is set). Kept small: the two reduced hoppers of check 3
+//! (8 runs of 300 beads each) take about half a minute each on one core.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -77,37 +77,95 @@ fn cpu_f32_follows_the_reference_on_the_small_scenes() {
     }
 }
 
+/// The reduced hopper of check 3's tests: 300 beads, the gate opens at 0.6 s and
+/// all have left by 1.0 s; both backends at 4 packings (df = 6).
+const REDUCED_HOPPER: [&str; 9] = [
+    "--candidate",
+    "cpu-f32",
+    "--particles",
+    "300",
+    "--until",
+    "1.0",
+    "--quick",
+    "--seeds",
+    "4",
+];
+
+fn figure<'a>(v: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    v["bulk"]["figures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == name)
+        .unwrap_or_else(|| panic!("no figure {name}"))
+}
+
 #[test]
 fn cpu_f32_discharges_a_reduced_hopper_like_the_reference() {
-    // 300 beads, the gate opens at 0.6 s: 0.2 s of discharge at 2 packings.
-    let (o, text) = compare(
-        "hopper-60-spheres",
-        "hopper",
-        &[
-            "--candidate",
-            "cpu-f32",
-            "--particles",
-            "300",
-            "--until",
-            "0.8",
-            "--quick",
-        ],
-    );
+    // Measured (docs/COMPARE.md, "Check 3 measured"): differences of the means a
+    // quarter of the allowed or less.
+    let (o, text) = compare("hopper-60-spheres", "hopper", &REDUCED_HOPPER);
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
     let v = json(&text);
     assert_eq!(v["particles"], 300);
     assert_eq!(v["trajectories"]["status"], "skipped");
     assert_eq!(v["bulk"]["status"], "passed");
-    assert_eq!(v["bulk"]["reference"].as_array().unwrap().len(), 2);
+    assert_eq!(v["bulk"]["reference"].as_array().unwrap().len(), 4);
+    assert_eq!(v["bulk"]["candidate"].as_array().unwrap().len(), 4);
     let snaps = v["forces"]["snapshots"].as_array().unwrap();
     assert!(snaps.len() >= 2, "{snaps:?}");
     assert!(snaps
         .iter()
         .any(|s| s["contacts_reference"].as_u64().unwrap() > 300));
-    let figures = v["bulk"]["figures"].as_array().unwrap();
-    assert!(figures
-        .iter()
-        .any(|f| f["name"] == "steady_rate_kg_s" && f["status"] == "passed"));
+    for name in ["steady_rate_kg_s", "t50_s", "t90_s", "residual_fraction"] {
+        let f = figure(&v, name);
+        assert_eq!(f["status"], "passed", "{name}: {f}");
+        assert_eq!(f["df"], 6, "{name}");
+    }
+    // The power is stated: delta_min = allowed + t_{6, 0.80} se, in % of the mean
+    // (the residual is 0 in every run: no spread, no percentage).
+    for name in ["steady_rate_kg_s", "t50_s", "t90_s"] {
+        let f = figure(&v, name);
+        let allowed = f["allowed"].as_f64().unwrap();
+        let dmin = f["delta_min"].as_f64().unwrap();
+        assert!(dmin > allowed, "{name}: {f}");
+        assert!(
+            f["delta_min_percent"].as_f64().unwrap() > 0.0,
+            "{name}: {f}"
+        );
+    }
+}
+
+#[test]
+fn a_friction_change_fails_the_bulk_check() {
+    // Self-test of check 3: the candidate's particle and wall friction 0.30 -> 0.60.
+    // Measured on this reduced hopper: the rate falls 10 % (1.6 times the allowed
+    // difference), t90 grows 11 % (2.1 times); the unperturbed candidate above
+    // stays within a quarter of the allowed.
+    let (o, text) = compare(
+        "hopper-60-spheres",
+        "friction",
+        &[&REDUCED_HOPPER[..], &["--perturb-friction", "2"]].concat(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{}", show(&o));
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("check 3 (bulk"), "{err}");
+    let v = json(&text);
+    assert_eq!(v["passed"], false);
+    assert_eq!(v["perturb_friction"], 2.0);
+    assert_eq!(v["bulk"]["status"], "failed");
+    for name in ["steady_rate_kg_s", "t90_s"] {
+        let f = figure(&v, name);
+        assert_eq!(f["status"], "failed", "{name}: {f}");
+    }
+    // Slower, not faster: more friction holds the flow back.
+    assert!(
+        figure(&v, "steady_rate_kg_s")["difference"]
+            .as_f64()
+            .unwrap()
+            < 0.0
+    );
 }
 
 #[test]
@@ -164,6 +222,11 @@ fn bad_input_is_exit_code_2_with_the_place() {
     assert!(!err.contains("panicked"), "{err}");
     for (args, needle) in [
         (&["--seeds", "1"][..], "--seeds"),
+        (
+            &["--seeds", "2", "--candidate-seeds", "3"][..],
+            "--candidate-seeds",
+        ),
+        (&["--perturb-friction", "0"][..], "--perturb-friction"),
         (&["--particles", "5"][..], "--particles"),
         (&["--until", "0"][..], "--until"),
     ] {

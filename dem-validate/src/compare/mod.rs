@@ -7,9 +7,9 @@
 //!    against a bound of what rounding the state to f32 can change;
 //! 2. trajectories of small scenes (at most 32 particles) run from the scene,
 //!    against a bound of accumulated f32 rounding;
-//! 3. bulk behaviour of scenes with a sink: the candidate's discharge figures
-//!    must lie in the 99 % prediction interval of the reference's over several
-//!    packings (fill seeds).
+//! 3. bulk behaviour of scenes with a sink: both backends run at several packings
+//!    (fill seeds) and the means of their discharge figures must agree by a
+//!    two-sample t test at 99 %, whose smallest detectable shift is reported.
 //!
 //! Exit codes: 0 every check passed, 1 a check is out of tolerance (the message
 //! names it), 2 bad input.
@@ -42,6 +42,12 @@ use report::{BulkCheck, Report, TrajectoryCheck};
 /// Scenes with at most this many particles get the trajectory check.
 const SMALL_SCENE: usize = 32;
 
+/// Packings of check 3 by default: enough to detect a 3 % change of the lab
+/// hopper's steady flow rate (docs/COMPARE.md, "Check 3 measured").
+const DEFAULT_SEEDS: usize = 13;
+/// Packings of `--quick`: a smoke test of check 3, without that power.
+const QUICK_SEEDS: usize = 2;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize)]
 pub enum Candidate {
     /// The GPU backend (f32).
@@ -66,13 +72,19 @@ pub struct CompareArgs {
     /// Keep only the first N particles of the scene's list (a reduced run).
     #[arg(long)]
     pub particles: Option<usize>,
-    /// Packings (fill seeds) of the reference for the bulk check [default: 3, 2 with --quick].
+    /// Packings (fill seeds) of the bulk check [default: 13, 2 with --quick].
     #[arg(long)]
     pub seeds: Option<usize>,
-    /// Run the candidate at every packing too (default: the first only).
+    /// Run the candidate at the first N of those packings only, for a slow
+    /// candidate (less power: see delta_min) [default: all of them].
     #[arg(long)]
+    pub candidate_seeds: Option<usize>,
+    /// The default since the two-sample test (the candidate at every packing);
+    /// accepted for old command lines.
+    #[arg(long, hide = true, conflicts_with = "candidate_seeds")]
     pub candidate_all_seeds: bool,
-    /// The reduced form for CI: 2 packings, 2 force snapshots.
+    /// The reduced form for CI: 2 packings, 2 force snapshots (a smoke test of
+    /// check 3, without the power to see a few % change).
     #[arg(long)]
     pub quick: bool,
     /// Only check 1 (forces on identical states): no candidate run from the
@@ -86,6 +98,10 @@ pub struct CompareArgs {
     /// factor. The force check must then fail (exit code 1).
     #[arg(long, hide = true)]
     pub perturb_stiffness: Option<f64>,
+    /// Self-test of the bulk check: multiply every material's particle and wall
+    /// friction of the candidate by this factor. Check 3 must then fail.
+    #[arg(long, hide = true)]
+    pub perturb_friction: Option<f64>,
 }
 
 // ---------------------------------------------------------------- set-up
@@ -145,19 +161,47 @@ fn build_model(
     Ok(model)
 }
 
-/// The model with every material's stiffness multiplied by `f` (the checker's self-test).
-fn perturbed(model: &Model, f: f64) -> Model {
+/// The candidate's model: the reference's with the self-tests' perturbations,
+/// every material's stiffness times `--perturb-stiffness` and its particle and
+/// wall friction times `--perturb-friction`.
+fn candidate_model(model: &Model, args: &CompareArgs) -> Model {
+    if args.perturb_stiffness.is_none() && args.perturb_friction.is_none() {
+        return model.clone();
+    }
     let mut m = model.clone();
     let mut mats = m.materials.materials.clone();
     for mat in &mut mats {
-        mat.stiffness = match mat.stiffness {
-            Stiffness::Normal(k) => Stiffness::Normal(k * f),
-            Stiffness::ContactTime(t) => Stiffness::ContactTime(t / f.sqrt()),
-        };
+        if let Some(f) = args.perturb_stiffness {
+            mat.stiffness = match mat.stiffness {
+                Stiffness::Normal(k) => Stiffness::Normal(k * f),
+                Stiffness::ContactTime(t) => Stiffness::ContactTime(t / f.sqrt()),
+            };
+            mat.wall_stiffness = mat.wall_stiffness.map(|k| k * f);
+        }
+        if let Some(f) = args.perturb_friction {
+            mat.friction *= f;
+            mat.wall_friction *= f;
+        }
     }
     m.materials = MaterialTable::with_normal(mats, m.materials.normal())
         .expect("the same kinds of stiffness mix as before");
     m
+}
+
+/// What the self-test perturbs, for the first line on the terminal.
+fn self_test(args: &CompareArgs) -> String {
+    let mut parts = Vec::new();
+    if let Some(f) = args.perturb_stiffness {
+        parts.push(format!("stiffness x {f}"));
+    }
+    if let Some(f) = args.perturb_friction {
+        parts.push(format!("friction x {f}"));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" (self-test: {})", parts.join(", "))
+    }
 }
 
 /// |v| of a state's vector.
@@ -197,25 +241,37 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
             "--particles 0: keep at least one particle\n  fix: e.g. --particles 300".into(),
         ));
     }
-    let seeds = args.seeds.unwrap_or(if args.quick { 2 } else { 3 });
+    let seeds = args.seeds.unwrap_or(if args.quick {
+        QUICK_SEEDS
+    } else {
+        DEFAULT_SEEDS
+    });
     if seeds < 2 {
         return Err(bad(format!(
             "--seeds {seeds}: the spread of the reference needs at least 2 packings\n  fix: --seeds 2 or more"
         )));
     }
-    if let Some(f) = args.perturb_stiffness {
-        if !(f.is_finite() && f > 0.0) {
-            return Err(bad(format!(
-                "--perturb-stiffness {f}: give a positive factor\n  fix: e.g. 1.5"
-            )));
+    let candidate_seeds = args.candidate_seeds.unwrap_or(seeds);
+    if candidate_seeds == 0 || candidate_seeds > seeds {
+        return Err(bad(format!(
+            "--candidate-seeds {candidate_seeds}: the candidate runs at the first of the {seeds} packings (--seeds)\n  fix: give 1 to {seeds}"
+        )));
+    }
+    for (name, f, e) in [
+        ("--perturb-stiffness", args.perturb_stiffness, "1.5"),
+        ("--perturb-friction", args.perturb_friction, "1.1"),
+    ] {
+        if let Some(f) = f {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(bad(format!(
+                    "{name} {f}: give a positive factor\n  fix: e.g. {e}"
+                )));
+            }
         }
     }
     let scene = Scene::from_ron(&text, &file)?;
     let model = build_model(&scene, &file, 0, &args)?;
-    let cand_model = match args.perturb_stiffness {
-        Some(f) => perturbed(&model, f),
-        None => model.clone(),
-    };
+    let cand_model = candidate_model(&model, &args);
     let engines = Engines {
         candidate_kind: args.candidate,
         options: CpuOptions {
@@ -257,8 +313,7 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
         model.end_time,
         ref_name,
         cand_name,
-        args.perturb_stiffness
-            .map_or(String::new(), |f| format!(" (self-test: stiffness x {f})"))
+        self_test(&args)
     );
     let ref_log = drive(reference.as_mut(), &model, &plan);
     if let Some(e) = &ref_log.stopped {
@@ -331,12 +386,9 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
                 )));
             }
             refs.push(bulk::run_figures(s, &log, &m));
-            if args.candidate_all_seeds {
-                let cm = match args.perturb_stiffness {
-                    Some(f) => perturbed(&m, f),
-                    None => m.clone(),
-                };
-                eprintln!("  candidate at packing {} of {seeds}", s + 1);
+            if (s as usize) < candidate_seeds {
+                let cm = candidate_model(&m, &args);
+                eprintln!("  candidate at packing {} of {candidate_seeds}", s + 1);
                 candidate.reset(Start::Scene(&cm))?;
                 let log = drive(candidate.as_mut(), &cm, &run_plan);
                 cands.push(bulk::run_figures(s, &log, &cm));
@@ -374,6 +426,7 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
         end_time_s: model.end_time,
         time_step_s: dt,
         perturb_stiffness: args.perturb_stiffness,
+        perturb_friction: args.perturb_friction,
         passed: failed.is_empty(),
         failed: failed.clone(),
         forces,

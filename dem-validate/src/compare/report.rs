@@ -85,19 +85,33 @@ pub(super) struct RunFigures {
     pub(super) wall_time_s: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Default)]
 pub(super) struct FigureCheck {
     pub(super) name: &'static str,
     pub(super) reference: Vec<Option<f64>>,
+    pub(super) candidate: Vec<Option<f64>>,
+    /// Mean and sd of the reference's packings.
     pub(super) mean: Option<f64>,
     pub(super) sd: Option<f64>,
-    /// Student t quantile (two-sided 99 %, K - 1 degrees of freedom).
-    pub(super) t: f64,
-    /// 2.576 times the counting (Poisson) sd of the figure, added to the interval.
-    pub(super) resolution: Option<f64>,
+    pub(super) candidate_mean: Option<f64>,
+    /// candidate_mean - mean.
+    pub(super) difference: Option<f64>,
+    /// Pooled sd of both backends' packings, its degrees of freedom K_r + K_c - 2.
+    pub(super) sd_pooled: Option<f64>,
+    pub(super) df: Option<usize>,
+    /// Student t quantiles: two-sided 99 % (the test) and one-sided 80 % (the power).
+    pub(super) t: Option<f64>,
+    pub(super) t_power: Option<f64>,
+    /// One discharge's resolution of the figure, added to the allowed difference.
+    pub(super) floor: Option<f64>,
+    /// The largest |difference| that passes, and mean -+ that.
+    pub(super) allowed: Option<f64>,
     pub(super) low: Option<f64>,
     pub(super) high: Option<f64>,
-    pub(super) candidate: Vec<Option<f64>>,
+    /// The smallest shift of the candidate's mean detected with 80 % power, in the
+    /// figure's units and in % of the reference's mean.
+    pub(super) delta_min: Option<f64>,
+    pub(super) delta_min_percent: Option<f64>,
     /// "passed", "failed" or "not comparable" (some run did not reach the figure).
     pub(super) status: String,
 }
@@ -107,6 +121,9 @@ pub(super) struct BulkCheck {
     pub(super) status: String,
     pub(super) note: String,
     pub(super) rule: &'static str,
+    /// Of the test, and its power at delta_min.
+    pub(super) confidence: f64,
+    pub(super) power: f64,
     pub(super) reference: Vec<RunFigures>,
     pub(super) candidate: Vec<RunFigures>,
     pub(super) figures: Vec<FigureCheck>,
@@ -122,6 +139,7 @@ pub(super) struct Report {
     pub(super) end_time_s: f64,
     pub(super) time_step_s: f64,
     pub(super) perturb_stiffness: Option<f64>,
+    pub(super) perturb_friction: Option<f64>,
     pub(super) forces: ForceCheck,
     pub(super) trajectories: TrajectoryCheck,
     pub(super) bulk: BulkCheck,
@@ -156,11 +174,14 @@ pub(super) fn failure_message(report: &Report, path: &Path) -> String {
     for f in &report.bulk.figures {
         if f.status == "failed" {
             msg.push_str(&format!(
-                "\n  check 3: {} = {:?} outside [{}, {}]",
+                "\n  check 3: {} of the candidate {} against the reference's {}: difference {} beyond the allowed {} ({} reference packings, {} of the candidate)",
                 f.name,
-                f.candidate,
-                fmt_opt(f.low),
-                fmt_opt(f.high)
+                fmt_opt(f.candidate_mean),
+                fmt_opt(f.mean),
+                fmt_opt(f.difference),
+                fmt_opt(f.allowed),
+                f.reference.len(),
+                f.candidate.len()
             ));
         }
     }
@@ -180,7 +201,10 @@ pub(super) fn print(r: &Report, path: &Path) {
     println!("reference  {}", r.reference);
     println!("candidate  {}", r.candidate);
     if let Some(f) = r.perturb_stiffness {
-        println!("self-test  candidate stiffness x {f}: the checks should fail");
+        println!("self-test  candidate stiffness x {f}: check 1 should fail");
+    }
+    if let Some(f) = r.perturb_friction {
+        println!("self-test  candidate friction x {f}: check 3 should fail");
     }
     println!();
     println!("check 1: forces and torques on identical states");
@@ -242,28 +266,39 @@ pub(super) fn print(r: &Report, path: &Path) {
     println!("  {}", b.note);
     if !b.figures.is_empty() {
         println!(
-            "  {:<18} {:>34} {:>23} {:>23}  result",
-            "figure", "reference packings", "allowed", "candidate"
+            "  {:<18} {:>24} {:>11} {:>11} {:>10} {:>21}  result",
+            "figure",
+            "reference mean +- sd",
+            "candidate",
+            "difference",
+            "allowed",
+            "delta_min (80 %)"
         );
-        let list = |v: &[Option<f64>]| {
-            v.iter()
-                .map(|x| x.map_or("-".into(), |x| format!("{x:.4}")))
-                .collect::<Vec<_>>()
-                .join(" ")
-        };
+        let num = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
         for f in &b.figures {
             println!(
-                "  {:<18} {:>34} {:>23} {:>23}  {}",
+                "  {:<18} {:>24} {:>11} {:>11} {:>10} {:>21}  {}",
                 f.name,
-                list(&f.reference),
-                match (f.low, f.high) {
-                    (Some(l), Some(h)) => format!("[{l:.4}, {h:.4}]"),
+                match (f.mean, f.sd) {
+                    (Some(m), Some(s)) => format!("{m:.4} +- {s:.4}"),
                     _ => "-".into(),
                 },
-                list(&f.candidate),
+                num(f.candidate_mean),
+                f.difference.map_or("-".into(), |x| format!("{x:+.4}")),
+                f.allowed.map_or("-".into(), |x| format!("+-{x:.4}")),
+                match (f.delta_min, f.delta_min_percent) {
+                    (Some(d), Some(p)) => format!("{d:.4} ({p:.1} %)"),
+                    (Some(d), None) => format!("{d:.4}"),
+                    _ => "-".into(),
+                },
                 f.status
             );
         }
+        println!(
+            "  pooled two-sample t at {:.0} %, power {:.0} % at delta_min; per-packing figures in compare.json",
+            100.0 * b.confidence,
+            100.0 * b.power
+        );
     }
     println!();
     println!(
