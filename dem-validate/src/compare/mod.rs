@@ -254,7 +254,7 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
     let candidate_seeds = args.candidate_seeds.unwrap_or(seeds);
     if candidate_seeds == 0 || candidate_seeds > seeds {
         return Err(bad(format!(
-            "--candidate-seeds {candidate_seeds}: the candidate runs at the first of the {seeds} packings (--seeds)\n  fix: give 1 to {seeds}"
+            "--candidate-seeds {candidate_seeds}: the candidate runs at the first N of the {seeds} packings of --seeds\n  fix: give N from 1 to {seeds}"
         )));
     }
     for (name, f, e) in [
