@@ -287,10 +287,16 @@ fn gpu_forces_and_discharge_of_a_reduced_sphere_hopper() {
             "--until",
             "0.7",
             "--quick",
+            // One GPU run, as before the two-sample test: lavapipe is slow, and
+            // check 3's power is the CPU tests' business.
+            "--candidate-seeds",
+            "1",
         ],
     );
     assert_eq!(o.status.code(), Some(0), "{}", show(&o));
-    assert_eq!(json(&text)["passed"], true);
+    let v = json(&text);
+    assert_eq!(v["passed"], true);
+    assert_eq!(v["bulk"]["candidate"].as_array().unwrap().len(), 1);
 }
 
 #[test]
