@@ -173,12 +173,15 @@ fn recentre(p: &mut VoxelPos, voxel: f32) {
 }
 
 /// The voxel size for particles whose smallest bounding diameter is
-/// `min_diameter` (m): the largest power of two not above it, so that an
-/// offset is resolved at least as finely as the smallest relative vector of
-/// two touching particles (1 m without particles).
+/// `min_diameter` (m): the largest power of two not above twice it, so that an
+/// offset (at most V/2, a diameter) is resolved as finely as the relative
+/// vector of two touching particles, whose rounding a contact has anyway; and
+/// a particle within V/2 of the origin is held exactly as a plain f32 (its
+/// voxel's centre 0), as tests and closed-form scenes place their bodies (1 m
+/// without particles).
 pub fn voxel_size(min_diameter: f64) -> f64 {
     if min_diameter.is_finite() && min_diameter > 0.0 {
-        2f64.powi(min_diameter.log2().floor() as i32)
+        2f64.powi((2.0 * min_diameter).log2().floor() as i32)
     } else {
         1.0
     }
@@ -208,10 +211,10 @@ mod tests {
     const V: f64 = 1.0 / 256.0;
 
     #[test]
-    fn voxels_are_powers_of_two_not_above_the_diameter() {
-        assert_eq!(voxel_size(0.008), 1.0 / 128.0);
-        assert_eq!(voxel_size(1.0 / 128.0), 1.0 / 128.0);
-        assert_eq!(voxel_size(0.3), 0.25);
+    fn voxels_are_powers_of_two_not_above_twice_the_diameter() {
+        assert_eq!(voxel_size(0.008), 1.0 / 64.0);
+        assert_eq!(voxel_size(1.0 / 128.0), 1.0 / 64.0);
+        assert_eq!(voxel_size(0.3), 0.5);
         assert_eq!(voxel_size(0.0), 1.0);
         assert_eq!(voxel_size(f64::NAN), 1.0);
     }

@@ -28,6 +28,26 @@ fn orientation(d: &Body) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(d.q[0], d.q[1], d.q[2], d.q[3]))
 }
 
+/// A pair's overlap and normal in the reference geometry (None: apart).
+fn pair_manifold(model: &Model, a: &Body, b: &Body) -> Option<(f64, Vector3<f64>)> {
+    let (qa, qb) = (orientation(a), orientation(b));
+    let (sa, sb) = (
+        model.shape_of(a.init).solid(),
+        model.shape_of(b.init).solid(),
+    );
+    contact(sa, (&a.pos, &qa), sb, (&b.pos, &qb))
+        .filter(|m| m.overlap > 0.0)
+        .map(|m| (m.overlap, m.normal))
+}
+
+/// A particle's overlap and normal with a wall element (None: apart).
+fn wall_manifold(model: &Model, a: &Body, e: &WallElement<f64>) -> Option<(f64, Vector3<f64>)> {
+    let q = orientation(a);
+    wall_contact(model.shape_of(a.init).solid(), (&a.pos, &q), e)
+        .filter(|m| m.overlap > 0.0)
+        .map(|m| (m.overlap, m.normal))
+}
+
 /// The overlap of a pair in the reference geometry (None: apart).
 fn pair_overlap(model: &Model, a: &Body, b: &Body) -> Option<f64> {
     let (qa, qb) = (orientation(a), orientation(b));
@@ -38,6 +58,47 @@ fn pair_overlap(model: &Model, a: &Body, b: &Body) -> Option<f64> {
     contact(sa, (&a.pos, &qa), sb, (&b.pos, &qb))
         .map(|m| m.overlap)
         .filter(|o| *o > 0.0)
+}
+
+/// A polyhedron contact's overlap and normal in the reference geometry, with
+/// `body` at `pos` turned to `q` (None: apart).
+type Pose<'a> = dyn Fn(&Vector3<f64>, &UnitQuaternion<f64>) -> Option<(f64, Vector3<f64>)> + 'a;
+
+/// How far a polyhedron contact's overlap and normal move when its body moves
+/// by the f32 rounding of the pose (docs/COMPARE.md, "Polyhedra"). The
+/// separating-axis rule is not smooth: where two axes give nearly the same
+/// depth, or a face contact and an edge contact trade places, a pose moved by
+/// rounding gives another normal and depth. So this is measured, not bounded
+/// in closed form: the contact evaluated with the body shifted by `shift` along
+/// each axis both ways and turned by `shift / r` about each axis both ways (12
+/// poses). Returns the largest change of the overlap (a contact that vanishes
+/// counts its whole overlap) and of the normal.
+fn pose_spread(
+    contact_at: &Pose,
+    base: (f64, Vector3<f64>),
+    pos: &Vector3<f64>,
+    q: &UnitQuaternion<f64>,
+    shift: f64,
+    r: f64,
+) -> (f64, f64) {
+    let (mut d_overlap, mut d_normal): (f64, f64) = (0.0, 0.0);
+    for axis in 0..3 {
+        for sign in [-1.0, 1.0] {
+            let mut step = Vector3::zeros();
+            step[axis] = sign * shift;
+            let turned = UnitQuaternion::from_scaled_axis(step / r) * q;
+            for moved in [contact_at(&(pos + step), q), contact_at(pos, &turned)] {
+                match moved {
+                    Some((o, n)) => {
+                        d_overlap = d_overlap.max((o - base.0).abs());
+                        d_normal = d_normal.max((n - base.1).norm());
+                    }
+                    None => d_overlap = d_overlap.max(base.0),
+                }
+            }
+        }
+    }
+    (d_overlap, d_normal)
 }
 
 /// The overlap of a particle with a wall element (None: apart).
@@ -135,6 +196,10 @@ pub struct Contact {
     pub rolling_friction: f64,
     /// At the edge of contact: it may exist in one backend only.
     pub marginal: bool,
+    /// A polyhedron contact's largest change of overlap (m) and of normal
+    /// under poses moved by rounding ([`pose_spread`]); 0 for spheres.
+    pub overlap_spread: f64,
+    pub normal_spread: f64,
 }
 
 /// One contact's share of the tolerances of its particle(s).
@@ -157,6 +222,8 @@ pub fn contact_bound(model: &Model, a: &Body, b: Option<&Body>, c: &Contact) -> 
         friction,
         rolling_friction: rolling,
         marginal,
+        overlap_spread,
+        normal_spread,
     } = *c;
     let dt = model.time_step;
     let ma = a.init.mass;
@@ -198,7 +265,10 @@ pub fn contact_bound(model: &Model, a: &Body, b: Option<&Body>, c: &Contact) -> 
             damping_ratio,
         } => stiffness_ratio * k * dt + damping_ratio * cn,
     };
-    let mut df = (1.0 + friction) * (dfn + f * dn) + 2.0 * g_t * dv;
+    // A polyhedron contact whose rule may switch within rounding: the spring on
+    // the overlap's change and the force turned by the normal's.
+    let switch = (1.0 + friction) * (k * overlap_spread + f * normal_spread);
+    let mut df = (1.0 + friction) * (dfn + f * dn) + 2.0 * g_t * dv + switch;
     if marginal {
         // At the edge of contact the whole force may be there in one backend only:
         // the spring on at most 2 delta_d plus the dashpot and its friction.
@@ -300,6 +370,22 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
             }
             let pair = model.materials.pair(a.init.material, b.init.material);
             let m_eff = a.init.mass * b.init.mass / (a.init.mass + b.init.mass);
+            let spread = match pair_manifold(model, a, b) {
+                Some(base) if is_poly(a) || is_poly(b) => {
+                    let (qa, sa, sb) = (
+                        orientation(a),
+                        model.shape_of(a.init).solid(),
+                        model.shape_of(b.init).solid(),
+                    );
+                    let at = |p: &Vector3<f64>, q: &UnitQuaternion<f64>| {
+                        contact(sa, (&a.pos, &qa), sb, (p, q))
+                            .filter(|m| m.overlap > 0.0)
+                            .map(|m| (m.overlap, m.normal))
+                    };
+                    pose_spread(&at, base, &b.pos, &orientation(b), dd, rb)
+                }
+                _ => (0.0, 0.0),
+            };
             let contact = Contact {
                 overlap: overlap.unwrap_or(0.0),
                 delta_d: dd,
@@ -312,6 +398,8 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
                     0.0
                 },
                 marginal: is_marginal,
+                overlap_spread: spread.0,
+                normal_spread: spread.1,
             };
             let cb = contact_bound(model, a, Some(b), &contact);
             force[i] += cb.df;
@@ -375,6 +463,18 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
                     marginal += 1;
                 }
                 let law = model.materials.wall(a.init.material);
+                let spread = match wall_manifold(model, a, e) {
+                    Some(base) if is_poly(a) => {
+                        let sa = model.shape_of(a.init).solid();
+                        let at = |p: &Vector3<f64>, q: &UnitQuaternion<f64>| {
+                            wall_contact(sa, (p, q), e)
+                                .filter(|m| m.overlap > 0.0)
+                                .map(|m| (m.overlap, m.normal))
+                        };
+                        pose_spread(&at, base, &a.pos, &orientation(a), dd, a.init.radius)
+                    }
+                    _ => (0.0, 0.0),
+                };
                 let contact = Contact {
                     overlap: overlap.unwrap_or(0.0),
                     delta_d: dd,
@@ -387,6 +487,8 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
                         0.0
                     },
                     marginal: is_marginal,
+                    overlap_spread: spread.0,
+                    normal_spread: spread.1,
                 };
                 let cb = contact_bound(model, a, None, &contact);
                 force[i] += cb.df;
@@ -510,30 +612,30 @@ mod tests {
 
     #[test]
     fn delta_d_is_the_spacing_of_the_voxel_and_the_distance() {
-        // Beads of r = 4 mm: the voxel is 2^-7 m (the largest power of two not above
-        // 8 mm); spacings: 2^-31 at V/2 = 2^-8 and at r, 2^-30 at V and at d = 8 mm.
-        // Pair: sqrt(3) (2^-31 + (2^-30 + 2^-30) / 2) + 2 eps32 8 mm + (2^-31 + 2^-31) / 2
-        //     = 2.4197e-9 + 1.9073e-9 + 0.4657e-9 = 4.7927e-9 m.
-        let v = 2f64.powi(-7);
+        // Beads of r = 4 mm: the voxel is 2^-6 m (the largest power of two not above
+        // twice 8 mm); spacings: 2^-30 at V/2 = 2^-7 and at d = 8 mm, 2^-29 at V, 2^-31 at r.
+        // Pair: sqrt(3) (2^-30 + (2^-29 + 2^-30) / 2) + 2 eps32 8 mm + (2^-31 + 2^-31) / 2
+        //     = 4.0328e-9 + 1.9073e-9 + 0.4657e-9 = 6.4058e-9 m.
+        let v = 2f64.powi(-6);
         let pair = pair_delta_d(v, 0.008, 0.004, 0.004, false);
-        assert!((pair - 4.7927e-9).abs() < 1e-13, "{pair}");
+        assert!((pair - 6.4058e-9).abs() < 1e-13, "{pair}");
         // Far below what plain f32 coordinates at 0.5 m give (sqrt(3) 2 u(0.5) = 2.07e-7 m).
-        assert!(pair < 0.03 * 3f64.sqrt() * 2.0 * ulp32(0.5));
+        assert!(pair < 0.035 * 3f64.sqrt() * 2.0 * ulp32(0.5));
         // A polyhedron adds 4 eps32 (r_a + r_b) = 4 2^-23 8 mm = 3.815e-9 m.
         let poly = pair_delta_d(v, 0.008, 0.004, 0.004, true);
         assert!(close(poly - pair, 4.0 * EPS32 * 0.008));
         assert!((4.0 * EPS32 * 0.008 - 3.815e-9).abs() < 1e-12);
         // Wall: a bead 0.1 m from the origin of a polygon 0.07 m across: spacings
-        // 2^-27 at the lever (0.1 in [2^-4, 2^-3)) and 2^-28 at the extent (0.07 in
-        // [2^-4, 2^-3): 2^-27 too), so sqrt(3) (2^-31 + (2^-30 + 2^-27 + 2^-27) / 2)
-        // + 4 eps32 0.1 + 2^-31 / 2 = 1.4518e-8 + 4.7684e-8 + 2.328e-10 = 6.2434e-8 m:
-        // the lever's dot product dominates.
+        // 2^-27 at the lever (0.1 in [2^-4, 2^-3)) and at the extent (0.07, the same
+        // binade), so sqrt(3) (2^-30 + (2^-29 + 2^-27 + 2^-27) / 2) + 4 eps32 0.1
+        // + 2^-31 / 2 = 1.6131e-8 + 4.7684e-8 + 2.328e-10 = 6.4048e-8 m: the lever's
+        // dot product dominates.
         let wall = wall_delta_d(v, 0.1, 0.07, 0.004, false);
-        let hand = 3f64.sqrt() * (2f64.powi(-31) + 0.5 * (2f64.powi(-30) + 2.0 * 2f64.powi(-27)))
+        let hand = 3f64.sqrt() * (2f64.powi(-30) + 0.5 * (2f64.powi(-29) + 2.0 * 2f64.powi(-27)))
             + 4.0 * EPS32 * 0.1
             + 0.5 * 2f64.powi(-31);
         assert!(close(wall, hand), "{wall} {hand}");
-        assert!((wall - 6.2434e-8).abs() < 1e-12, "{wall}");
+        assert!((wall - 6.4048e-8).abs() < 1e-12, "{wall}");
         // A plane has no extent term.
         assert!(close(
             wall_delta_d(v, 0.1, 0.0, 0.004, false),
@@ -559,14 +661,14 @@ mod tests {
     fn a_resting_sphere_on_the_floor() {
         // A bead of r = 4 mm at rest on the floor, 1 um deep (far above 2 delta_d: not
         // at the edge of contact). The floor's origin is its point (0, 0, 0): the lever
-        // is z = 0.003999, in [2^-8, 2^-7), spacing 2^-31; the voxel is 2^-7, so
-        //   dd = sqrt(3) (2^-31 + (2^-30 + 2^-31) / 2) + 4 eps32 z + 2^-31 / 2
-        //      = 2.0164e-9 + 1.9069e-9 + 0.2328e-9             = 4.1561e-9 m.
+        // is z = 0.003999, in [2^-8, 2^-7), spacing 2^-31; the voxel is 2^-6, so
+        //   dd = sqrt(3) (2^-30 + (2^-29 + 2^-31) / 2) + 4 eps32 z + 2^-31 / 2
+        //      = 3.6295e-9 + 1.9069e-9 + 0.2328e-9             = 5.7692e-9 m.
         // At rest every velocity term is 0, so
         //   F = k o = 3.2e5 1e-6 = 0.32 N,  dF_n = k dd + 8 eps32 F,
-        //   dF = (1 + mu)(dF_n + F dd / r)                      = 1.730e-3 N,
+        //   dF = (1 + mu)(dF_n + F dd / r)                      = 2.401e-3 N,
         //   tol_T = r dF + (1 + mu) F 2 dd + mu r dF_n
-        //         = 6.918e-6 + 3.5e-9 + 1.596e-6                 = 8.52e-6 N m,
+        //         = 9.604e-6 + 4.8e-9 + 2.216e-6                 = 1.182e-5 N m,
         // with mu = 0.3 (the wall friction), plus 8 eps32 m g on the force.
         let z = 0.004 - 1e-6;
         let p = [[0.0, 0.0, z]];
@@ -578,8 +680,8 @@ mod tests {
         assert_eq!((law.normal_stiffness(1.0), law.friction), (k, mu));
         let u = 2f64.powi(-31);
         assert_eq!(ulp32(z), u);
-        let dd = 3f64.sqrt() * (u + 0.5 * (2.0 * u + u)) + 4.0 * EPS32 * z + 0.5 * u;
-        assert!((dd - 4.1561e-9).abs() < 1e-13, "{dd}");
+        let dd = 3f64.sqrt() * (2.0 * u + 0.5 * (4.0 * u + u)) + 4.0 * EPS32 * z + 0.5 * u;
+        assert!((dd - 5.7692e-9).abs() < 1e-13, "{dd}");
         let o = r - z;
         let f = k * o;
         let dfn = k * dd + 8.0 * EPS32 * f;
@@ -587,8 +689,8 @@ mod tests {
         let dt = r * df + (1.0 + mu) * f * 2.0 * dd + mu * r * dfn;
         assert!(close(b.force[0], df + weight_floor(&m)), "{}", b.force[0]);
         assert!(close(b.torque[0], dt), "{}", b.torque[0]);
-        assert!((b.force[0] - 1.730e-3).abs() < 0.001e-3, "{}", b.force[0]);
-        assert!((b.torque[0] - 8.52e-6).abs() < 0.01e-6, "{}", b.torque[0]);
+        assert!((b.force[0] - 2.401e-3).abs() < 0.001e-3, "{}", b.force[0]);
+        assert!((b.torque[0] - 1.182e-5).abs() < 0.001e-5, "{}", b.torque[0]);
     }
 
     #[test]
@@ -608,11 +710,11 @@ mod tests {
     #[test]
     fn a_marginal_contact_adds_the_edge_term() {
         // Two beads at rest, 1e-9 m apart along x, high above the floor: not touching,
-        // but within 2 delta_d (delta_d = 4.7927e-9 m, as in the test above), so a
+        // but within 2 delta_d (delta_d = 6.4058e-9 m, as in the test above), so a
         // near miss at the edge of contact.
         // Overlap 0 and no velocities: dF_n = k dd, and the edge term adds
         // (1 + mu) k (0 + 2 dd): dF = (1 + mu)(k dd + 2 k dd) = 3 (1 + mu) k dd
-        // = 5.98e-3 N, with the pair's k = 2 k k / (k + k) = 3.2e5 and mu = 0.3.
+        // = 7.99e-3 N, with the pair's k = 2 k k / (k + k) = 3.2e5 and mu = 0.3.
         let x = 0.004 + 0.5e-9;
         let p = [[-x, 0.0, 0.0055], [x, 0.0, 0.0055]];
         let m = model(&[[0.0, 0.0, 0.05], [0.02, 0.0, 0.05]]);
@@ -621,14 +723,14 @@ mod tests {
         let (k, mu) = (3.2e5, 0.3);
         let pair = m.materials.pair(0, 0);
         assert_eq!((pair.normal_stiffness(1.0), pair.friction), (k, mu));
-        let dd = pair_delta_d(2f64.powi(-7), 0.008 + 1e-9, 0.004, 0.004, false);
-        assert!((dd - 4.7927e-9).abs() < 1e-13, "{dd}");
+        let dd = pair_delta_d(2f64.powi(-6), 0.008 + 1e-9, 0.004, 0.004, false);
+        assert!((dd - 6.4058e-9).abs() < 1e-13, "{dd}");
         for f in &b.force {
             assert!(
                 close(*f, 3.0 * (1.0 + mu) * k * dd + weight_floor(&m)),
                 "{f}"
             );
-            assert!((f - 5.98e-3).abs() < 0.01e-3, "{f}");
+            assert!((f - 7.99e-3).abs() < 0.01e-3, "{f}");
         }
         // The same contact, not marginal, lacks exactly the edge term.
         let body = |k: usize| Body {
@@ -646,6 +748,8 @@ mod tests {
             friction: mu,
             rolling_friction: 0.0,
             marginal: true,
+            overlap_spread: 0.0,
+            normal_spread: 0.0,
         };
         let with = contact_bound(&m, &body(0), Some(&body(1)), &c);
         let without = contact_bound(

@@ -45,8 +45,8 @@ fn position_wgsl_is_the_twin_of_voxel_pos_bit_for_bit() {
     let mut rng = SplitMix64::new(11);
     let mut cases = Vec::new();
     for k in 0..4096 {
-        // Voxels of 2^-7 m (8 mm beads) and 2^-3 m (a mill's balls).
-        let voxel = if k % 4 == 3 { 0.125 } else { 1.0 / 128.0 };
+        // Voxels of 2^-6 m (8 mm beads) and 2^-3 m (a mill's balls).
+        let voxel = if k % 4 == 3 { 0.125 } else { 1.0 / 64.0 };
         let x = [0, 1, 2].map(|_| rng.range(-0.6, 0.6));
         let d = 2.0 * voxel * rng.range(0.9, 1.0);
         let y = [0, 1, 2].map(|j| x[j] + rng.range(-1.0, 1.0) * d);

@@ -4,6 +4,7 @@
 
 use dem_core::tolerance::ulp32;
 use dem_core::{Model, State};
+use nalgebra::Vector3;
 
 use super::drive::RunLog;
 use super::report::TrajectoryCheck;
@@ -84,9 +85,32 @@ pub(super) fn check(
             .unwrap_or_else(|| "finished".into()),
         ..Default::default()
     };
+    // The velocity change of a run's particles between samples k - 1 and k beyond
+    // gravity's: the impulse of a contact there. Its timing differs between the
+    // runs by up to bx / v, so at a sample just after it one run may have had it
+    // and the other not yet: the velocities may then differ by the whole change.
+    let impulse = |samples: &[State], k: usize| -> f64 {
+        let (Some(now), Some(before)) = (
+            samples.get(k),
+            k.checked_sub(1).and_then(|j| samples.get(j)),
+        ) else {
+            return 0.0;
+        };
+        if now.ids != before.ids {
+            return 0.0;
+        }
+        let dt_s = now.summary.time - before.summary.time;
+        let gravity = Vector3::from(model.gravity) * dt_s;
+        now.velocities
+            .iter()
+            .zip(&before.velocities)
+            .map(|(a, b)| (Vector3::from(*a) - Vector3::from(*b) - gravity).norm())
+            .fold(0.0, f64::max)
+    };
     let mut failed_msg = None;
     for (k, (r, c)) in reference.samples.iter().zip(&candidate.samples).enumerate() {
         let (bx, bv) = bound(k, r, c);
+        let bv = bv + impulse(&reference.samples, k).max(impulse(&candidate.samples, k));
         out.position_bound_at_end_m = bx;
         out.velocity_bound_at_end_m_s = bv;
         let mut ratio: f64 = 0.0;
