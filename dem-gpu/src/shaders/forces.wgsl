@@ -196,15 +196,17 @@ fn forces_gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             }
             let j = sorted[k];
             k += 1u;
-            let other = particles[j];
-            if (j == i || any(cell_of_pos(particle_position(other)) != cc)) {
+            // The position alone (32 of the particle's 80 bytes).
+            let other = VoxelPos(particles[j].centre_radius.xyz, particles[j].offset.xyz);
+            let other_radius = particles[j].centre_radius.w;
+            if (j == i || any(cell_of_pos(voxel_approx(other)) != cc)) {
                 continue;
             }
             // The test every contact function starts with (the bounding
             // spheres apart: no contact), in the same arithmetic (written
             // as its negation so that a NaN passes on, as it did).
-            let d = particle_relative(other, me);
-            let reach = me.centre_radius.w + other.centre_radius.w;
+            let d = voxel_relative(other, particle_place(me));
+            let reach = me.centre_radius.w + other_radius;
             if (!(dot(d, d) >= reach * reach)) {
                 batch[n_batch] = j;
                 n_batch += 1u;
