@@ -139,9 +139,10 @@ fn cpu_f32_discharges_a_reduced_hopper_like_the_reference() {
 #[test]
 fn a_friction_change_fails_the_bulk_check() {
     // Self-test of check 3: the candidate's particle and wall friction 0.30 -> 0.60.
-    // Measured on this reduced hopper: the rate falls 10 % (1.6 times the allowed
-    // difference), t90 grows 11 % (2.1 times); the unperturbed candidate above
-    // stays within a quarter of the allowed.
+    // Measured on this reduced hopper (f32 positions in voxels): the rate falls 7 %
+    // (0.88 of the allowed difference: 4 packings resolve 9.8 %), t50 grows 1.6 times
+    // the allowed and t90 1.9 times; before the voxels the rate fell 10 % (1.6 times).
+    // The unperturbed candidate above stays within a quarter of the allowed.
     let (o, text) = compare(
         "hopper-60-spheres",
         "friction",
@@ -155,7 +156,9 @@ fn a_friction_change_fails_the_bulk_check() {
     assert_eq!(v["passed"], false);
     assert_eq!(v["perturb_friction"], 2.0);
     assert_eq!(v["bulk"]["status"], "failed");
-    for name in ["steady_rate_kg_s", "t90_s"] {
+    // The discharge times, whose spread is smallest, catch it (the rate is left to
+    // the full main job's 13 packings: docs/COMPARE.md, "Check 3 measured").
+    for name in ["t50_s", "t90_s"] {
         let f = figure(&v, name);
         assert_eq!(f["status"], "failed", "{name}: {f}");
     }
