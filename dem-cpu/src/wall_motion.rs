@@ -73,12 +73,18 @@ impl<R: Real> Walls<R> {
         self.place_approx(e, &frame)
     }
 
-    /// The point at `q` from the centre of a particle at `p`, in element `e`'s
+    /// Point `q` of a contact in the law's frame (`walls::law_centre`: from the
+    /// centre of the particle at `p` in f32, the world in f64), in element `e`'s
     /// local frame.
     pub fn point_in_frame(&self, e: usize, p: &R::Pos, q: &Vector3<R>) -> Vector3<R> {
+        let frames = R::Pos::ELEMENT_FRAMES;
         match self.pose(self.wall_of[e] as usize) {
-            None => self.place_particle(e, p) + q,
-            Some(pose) => self.place_approx(e, &pose.to_frame(&(p.approx() + q))),
+            None if frames => self.place_particle(e, p) + q,
+            None => *q,
+            Some(pose) => {
+                let world = if frames { p.approx() + q } else { *q };
+                self.place_approx(e, &pose.to_frame(&world))
+            }
         }
     }
 
