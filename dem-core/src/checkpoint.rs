@@ -29,7 +29,9 @@ pub const MAGIC: &[u8; 8] = b"DEMCKPT\n";
 /// contact counts beside each force (issue 14). 3: the wall loads (the
 /// backends' last wall contacts, the command's wall-load files and setting).
 /// 4: the GPU's positions in voxels and its walls' origins (issue 15).
-pub const FORMAT_VERSION: u32 = 4;
+/// 5: the CPU record's positions as their two exact parts (a voxel's centre
+/// and offset in f32, whose f64 sum can lose an offset's low bits).
+pub const FORMAT_VERSION: u32 = 5;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The newest checkpoint of a run folder, and the one before it.

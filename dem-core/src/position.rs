@@ -7,7 +7,7 @@
 //! settled bed's contacts would sit at the edge of what f32 can see. Chrono's
 //! DEM-Engine stores an integer voxel index and a position inside the voxel;
 //! here ([`VoxelPos`]) the voxel is stored as its centre, an f32 multiple of a
-//! power-of-two voxel size `V` (exact while |x| < 2^24 V: 67 km at V = 4 mm),
+//! power-of-two voxel size `V` (exact while |x| < 2^24 V: 262 km at V = 2^-6 m),
 //! plus an f32 offset in [-V/2, V/2). Two voxel centres subtract exactly;
 //! the offsets are resolved to f32 spacing at V/2; so a relative vector of
 //! length d carries rounding at the f32 spacing of d and V, not of |x|
@@ -17,9 +17,11 @@
 //! on any GPU (shaders/position.wgsl is the twin).
 //!
 //! The pair (centre, offset) is a function of the position alone: an offset
-//! leaving [-V/2, V/2) moves to the next voxel at once, so a state saved as
-//! f64 (`to_f64`, exact: the centre and offset add exactly in f64) reads back
-//! as the same bits.
+//! leaving [-V/2, V/2) moves to the next voxel at once. A checkpoint keeps the
+//! two parts (`to_parts`), each exact in f64, and reads back the same bits:
+//! their sum in f64 (`to_f64`) is exact only while the offset's lowest bit is
+//! not below the centre's f64 spacing (an offset under about 2^-30 |x| loses
+//! bits: 1e-9 m at 0.5 m).
 
 use crate::real::{vec_of, vec_to_f64, Real};
 use nalgebra::Vector3;
@@ -28,8 +30,15 @@ use nalgebra::Vector3;
 pub trait Position<R: Real>: Copy + std::fmt::Debug + PartialEq + Send + Sync + 'static {
     /// The position `x` (m) with voxels of size `voxel` (a power of two, m).
     fn from_f64(x: [f64; 3], voxel: f64) -> Self;
-    /// The position in f64, exactly as held.
+    /// The position in f64 (rounded once where the offset's low bits fall
+    /// below the centre's f64 spacing; [`Position::to_parts`] is exact).
     fn to_f64(&self) -> [f64; 3];
+    /// The position as two parts whose sum it is, each exact in f64: a
+    /// checkpoint's (the voxel's centre and the offset; f64: the position and 0).
+    fn to_parts(&self) -> ([f64; 3], [f64; 3]);
+    /// The position whose [`Position::to_parts`] these are, to the same bits
+    /// (parts that are not a canonical pair are brought to one).
+    fn from_parts(centre: [f64; 3], offset: [f64; 3], voxel: f64) -> Self;
     /// The position rounded to `R`: for cells, sinks, bounds and energies, which
     /// need no more than its own spacing.
     fn approx(&self) -> Vector3<R>;
@@ -61,6 +70,12 @@ impl<R: Real> Position<R> for Vector3<R> {
     #[inline(always)]
     fn to_f64(&self) -> [f64; 3] {
         vec_to_f64(self)
+    }
+    fn to_parts(&self) -> ([f64; 3], [f64; 3]) {
+        (vec_to_f64(self), [0.0; 3])
+    }
+    fn from_parts(centre: [f64; 3], offset: [f64; 3], _voxel: f64) -> Self {
+        vec_of([0, 1, 2].map(|k| centre[k] + offset[k]))
     }
     #[inline(always)]
     fn approx(&self) -> Vector3<R> {
@@ -113,6 +128,19 @@ impl Position<f32> for VoxelPos {
         [0, 1, 2].map(|k| self.centre[k] as f64 + self.offset[k] as f64)
     }
 
+    fn to_parts(&self) -> ([f64; 3], [f64; 3]) {
+        (vec_to_f64(&self.centre), vec_to_f64(&self.offset))
+    }
+
+    fn from_parts(centre: [f64; 3], offset: [f64; 3], voxel: f64) -> Self {
+        let mut p = VoxelPos {
+            centre: vec_of(centre),
+            offset: vec_of(offset),
+        };
+        recentre(&mut p, voxel as f32);
+        p
+    }
+
     #[inline(always)]
     fn approx(&self) -> Vector3<f32> {
         self.centre + self.offset
@@ -158,6 +186,11 @@ fn recentre(p: &mut VoxelPos, voxel: f32) {
             }
             // Ties to even, as WGSL's round.
             let n = (p.offset[k] / voxel).round_ties_even() * voxel;
+            // An offset beyond f32's range over V (a runaway of 1e38 V) has no
+            // voxel: left as it is, as a non-finite one (no endless loop).
+            if !n.is_finite() {
+                continue;
+            }
             p.offset[k] -= n;
             p.centre[k] += n;
         }
@@ -234,7 +267,35 @@ mod tests {
                 assert_eq!((p.centre[k] as f64 / V).fract(), 0.0);
             }
             assert_eq!(VoxelPos::from_f64(back, V), p, "at {x:?}");
+            let (centre, offset) = p.to_parts();
+            assert_eq!(VoxelPos::from_parts(centre, offset, V), p, "at {x:?}");
         }
+    }
+
+    /// A body a hair off a voxel's centre (a drift of 1e-12 m at 0.5 m): its
+    /// offset's low bits lie below the f64 spacing at 0.5 m (2^-53 m), so the
+    /// sum in f64 loses them and reads back as another offset; the parts, which
+    /// checkpoints keep, read back to the same bits.
+    #[test]
+    fn a_tiny_offset_survives_its_parts_not_its_sum() {
+        let p = VoxelPos {
+            centre: Vector3::new(0.5, 0.25, 0.0),
+            offset: Vector3::new(1.000_000_1e-12, 3.3e-13, 0.0),
+        };
+        let summed = VoxelPos::from_f64(p.to_f64(), V);
+        assert_eq!(summed.centre, p.centre);
+        assert_ne!(summed.offset[0], p.offset[0], "the f64 sum rounds");
+        assert_ne!(summed.offset[1], p.offset[1], "the f64 sum rounds");
+        // (The body at the origin's voxel keeps every bit: 0 + offset is exact.)
+        assert_eq!(summed.offset[2], p.offset[2]);
+        let (centre, offset) = p.to_parts();
+        let back = VoxelPos::from_parts(centre, offset, V);
+        assert_eq!(back, p);
+        // f64 positions: the parts are the position and zero.
+        let x = Vector3::new(0.5 + 1e-12, -0.3, 0.1);
+        let (c, o) = Position::<f64>::to_parts(&x);
+        assert_eq!(o, [0.0; 3]);
+        assert_eq!(<Vector3<f64> as Position<f64>>::from_parts(c, o, V), x);
     }
 
     /// Two beads 8 mm apart at 0.5 m: the relative vector is the f64 one to
@@ -298,5 +359,22 @@ mod tests {
         assert!((end[0] - start[0] - 20.0 * step.x as f64).abs() < bound);
         assert!((end[1] - start[1] - 20.0 * step.y as f64).abs() < bound);
         assert_eq!(VoxelPos::from_f64(end, V), p);
+    }
+
+    /// A runaway drift ends: a jump of many voxels lands in its voxel in one
+    /// go; one beyond f32's range in voxels (3e38 m: offset / V overflows) and a
+    /// non-finite one are left in the offset for the checks to stop the run.
+    #[test]
+    fn runaway_drifts_end() {
+        let v = V as f32;
+        let mut p = VoxelPos::from_f64([0.1, 0.2, 0.3], V);
+        p.advance(&Vector3::new(1e3 * v + 0.25 * v, 0.0, 0.0), v);
+        assert!(p.offset.x >= -0.5 * v && p.offset.x < 0.5 * v);
+        let before = p;
+        p.advance(&Vector3::new(0.0, 3e38, f32::INFINITY), v);
+        assert_eq!(p.centre.x, before.centre.x);
+        assert_eq!(p.centre.y, before.centre.y, "no voxel for 3e38 m");
+        assert_eq!(p.offset.y, 3e38);
+        assert_eq!(p.offset.z, f32::INFINITY);
     }
 }

@@ -418,14 +418,16 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
         {
             for e in &w.elements {
                 // The element's frame (dem-core `position::element_origin`); a
-                // moving wall's frame is reached through world coordinates.
+                // moving wall's frame is reached through world coordinates: the
+                // rounded position (|x|), the f32 transform R^T (x - shift) (its
+                // sums and the rotation's own rounding, over |x - shift|, which
+                // |x| + |shift| bounds), and the origin's rounding (|origin|).
                 let o = Vector3::from(element_origin(e));
                 let lever = (a.pos - o).norm()
-                    + if w.motion.is_some() {
-                        a.pos.norm() + o.norm()
-                    } else {
-                        0.0
-                    };
+                    + w.motion.map_or(0.0, |m| {
+                        let shift = m.pose_in::<f64>(time).shift.norm();
+                        2.0 * a.pos.norm() + shift + o.norm()
+                    });
                 let extent = match e {
                     WallElement::Plane { .. } => 0.0,
                     WallElement::Polygon { vertices, .. } => {

@@ -40,9 +40,12 @@ struct Record {
     /// The Verlet skin, m: a restore with another would list other pairs.
     skin: f64,
     /// Per particle in the backend's order: id, then position, velocity,
-    /// angular velocity, orientation (w, x, y, z).
+    /// angular velocity, orientation (w, x, y, z). The position is the first of
+    /// its two exact parts (dem-core `Position::to_parts`: in f32 the voxel's
+    /// centre), and `offsets` holds the second (none where all are zero: f64).
     ids: Vec<u32>,
     motion: Vec<[f64; 13]>,
+    offsets: Vec<[f64; 3]>,
     anchor: Vec<[f64; 3]>,
     force: Vec<[f64; 3]>,
     torque: Vec<[f64; 3]>,
@@ -68,6 +71,13 @@ impl<R: Real> CpuBackend<R> {
     }
 
     pub(crate) fn save_record(&self) -> Result<Saved, MachineError> {
+        let parts: Vec<([f64; 3], [f64; 3])> =
+            self.particles.iter().map(|p| p.pos.to_parts()).collect();
+        let offsets = if parts.iter().all(|(_, o)| *o == [0.0; 3]) {
+            Vec::new()
+        } else {
+            parts.iter().map(|(_, o)| *o).collect()
+        };
         let record = Record {
             steps: self.steps,
             contacts: self.contacts as u64,
@@ -84,13 +94,15 @@ impl<R: Real> CpuBackend<R> {
             built_time: self.lists.built_time,
             skin: self.lists.skin.to_f64(),
             ids: self.particles.iter().map(|p| p.id).collect(),
+            offsets,
             motion: self
                 .particles
                 .iter()
-                .map(|p| {
+                .zip(&parts)
+                .map(|(p, (centre, _))| {
                     let q = p.orient.quaternion();
                     let mut m = [0.0; 13];
-                    m[0..3].copy_from_slice(&p.pos.to_f64());
+                    m[0..3].copy_from_slice(centre);
                     m[3..6].copy_from_slice(&vec_to_f64(&p.vel));
                     m[6..9].copy_from_slice(&vec_to_f64(&p.omega));
                     m[9..13].copy_from_slice(&[q.w, q.i, q.j, q.k].map(|c| c.to_f64()));
@@ -146,6 +158,7 @@ impl<R: Real> CpuBackend<R> {
         ];
         let elements = model.walls.iter().map(|w| w.elements.len()).sum::<usize>();
         if lengths.iter().any(|&l| l != n)
+            || !(r.offsets.is_empty() || r.offsets.len() == n)
             || r.springs.as_ref().is_some_and(|s| s.len() != n)
             || r.springs.is_some() != self.laws.has_springs()
             || r.wall_hits.is_some() != self.wall_hits.is_some()
@@ -164,7 +177,7 @@ impl<R: Real> CpuBackend<R> {
         }
         let mut seen = vec![false; model.particle_count()];
         let mut particles = Vec::with_capacity(n);
-        for (&id, m) in r.ids.iter().zip(&r.motion) {
+        for (k, (&id, m)) in r.ids.iter().zip(&r.motion).enumerate() {
             let Some(init) = model.init_of(id) else {
                 return Err(SceneError::new(
                     "saved run",
@@ -180,7 +193,8 @@ impl<R: Real> CpuBackend<R> {
             }
             let v = |k: usize| vec_of::<R>([m[k], m[k + 1], m[k + 2]]);
             let mut p = Particle::from_init(init, &self.shapes, self.voxel.to_f64());
-            p.pos = R::Pos::from_f64([m[0], m[1], m[2]], self.voxel.to_f64());
+            let offset = r.offsets.get(k).copied().unwrap_or([0.0; 3]);
+            p.pos = R::Pos::from_parts([m[0], m[1], m[2]], offset, self.voxel.to_f64());
             p.vel = v(3);
             p.omega = v(6);
             p.orient = UnitQuaternion::new_unchecked(Quaternion::new(

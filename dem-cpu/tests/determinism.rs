@@ -212,9 +212,10 @@ fn the_f32_path_follows_the_f64_reference_through_an_impact() {
     // not an f32, effect; f32 holds the start 1e-10 m off, far inside the quarter step,
     // but exactly touching it may count as touching one step earlier). The overlap
     // (1e-5 m) is formed as r - z with ulp(4 mm) = 5e-10 m, 5e-5 relative per step,
-    // and each drift rounds the position at its offset's spacing (2.3e-10 m below V/2 =
-    // 3.9 mm, half of it at most), which over the contact's 84 steps walks by about
-    // sqrt(84) 1.2e-10 = 1.1e-9 m, 1.1e-4 of the overlap: the rebound speeds agree to
+    // and each drift rounds the position at its offset's spacing (4.7e-10 m at 4 mm,
+    // the offset itself here: the bead lies within V/2 = 7.8 mm of the origin; half of
+    // it at most, 1.35e-10 m rms), which over the contact's 84 steps walks by about
+    // sqrt(84) 1.35e-10 = 1.2e-9 m, 1.2e-4 of the overlap: the rebound speeds agree to
     // 3e-4 (measured 1.1e-4).
     let mut s = Setup::new(1e-6, material(0.45, 0.3));
     s.walls.push(floor());

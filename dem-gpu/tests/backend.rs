@@ -642,11 +642,10 @@ fn a_particle_with_more_partners_than_one_batch_gathers_them_all() {
 /// restitution, (0.9 + 0.5)/2 = 0.7 for the first and (0.3 + 0.5)/2 = 0.4 for
 /// the second. The beads start 0.1 mm above the floor at 1 m/s, gravity off;
 /// the contact (about 80 us) spans 400 steps, so the backends agree to 1e-5
-/// m/s as in the head-on impact above. e is met within 2e-3: each f32 drift
-/// rounds the position by up to half the spacing of its offset (below V/2 =
-/// 2^-8 m: 1.2e-10 m), at worst the same way over the contact's 400 steps,
-/// 4.7e-8 m, 1.6e-3 of the largest overlap (v sqrt(m / k) = 3.0e-5 m for the
-/// bead on steel), which moves e by about as much.
+/// m/s as in the head-on impact above, and e is met within 1e-3 (the f64
+/// reference's own rebounds, 0.69994 and 0.40019 m/s, are off by the 400-step
+/// contact's discretisation, 2e-4 at most; the beads lie within V/2 of the
+/// origin, where a voxel position is a plain f32).
 #[test]
 fn a_wall_material_mixes_with_each_particle_material_as_on_the_cpu() {
     let scene = r#"Scene(name: "wall-material", gravity: (0, 0, 0), time_step: 2e-7, end_time: 1,
@@ -674,7 +673,7 @@ fn a_wall_material_mixes_with_each_particle_material_as_on_the_cpu() {
     let order = by_id(&sg);
     for (k, e) in [(0, 0.7), (1, 0.4)] {
         let v = sg.velocities[order[k]][2];
-        assert!((v - e).abs() < 2e-3, "bead {k} leaves at {v} m/s, e = {e}");
+        assert!((v - e).abs() < 1e-3, "bead {k} leaves at {v} m/s, e = {e}");
     }
 }
 

@@ -53,8 +53,8 @@ fn position_wgsl_is_the_twin_of_voxel_pos_bit_for_bit() {
         let a = VoxelPos::from_f64(x, voxel);
         let b = VoxelPos::from_f64(y, voxel);
         let v = voxel as f32;
-        // Drifts: within the voxel, across one, across many (a runaway) and
-        // not finite (left for the checks).
+        // Drifts: within the voxel, across one, across many (a runaway), beyond
+        // f32's range in voxels and not finite (left for the checks).
         let scale = match k % 16 {
             0 => 1e3 * v,
             1..=5 => 0.6 * v,
@@ -66,6 +66,10 @@ fn position_wgsl_is_the_twin_of_voxel_pos_bit_for_bit() {
         }
         if k == 8 {
             dx.y = f32::INFINITY;
+        }
+        if k == 9 {
+            // Finite, but beyond f32's range in voxels: left, not looped on.
+            dx.z = 3e38;
         }
         cases.push((a, b, dx, v));
     }

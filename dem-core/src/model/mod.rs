@@ -218,7 +218,7 @@ impl Model {
     }
 
     /// The voxel of an f32 position (dem-core `position`): the largest power
-    /// of two not above the smallest bounding diameter of any particle's
+    /// of two not above twice the smallest bounding diameter of any particle's
     /// shape, m. From the shapes, not the particles, so that a model without
     /// its particles (a backend's own copy, a resumed run's) has the voxel of
     /// the run.

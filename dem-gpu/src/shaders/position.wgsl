@@ -35,6 +35,11 @@ fn voxel_advance(p: VoxelPos, dx: vec3<f32>, voxel: f32) -> VoxelPos {
                 continue;
             }
             let n = round(o[k] / voxel) * voxel;
+            // An offset beyond f32's range over V (a runaway of 1e38 V) has no
+            // voxel: left as it is, as a non-finite one (no endless loop).
+            if ((bitcast<u32>(n) & 0x7f800000u) == 0x7f800000u) {
+                continue;
+            }
             o[k] -= n;
             c[k] += n;
         }
