@@ -107,33 +107,50 @@ fn check(out: &Path) -> String {
 /// pvbatch renders the last frame; the PNG is decoded and must hold more
 /// than the background: many pixels neither white nor the walls' grey.
 fn render(out: &Path) {
-    // One at a time: two `xvfb-run -a` started together can pick the same display.
+    // One render at a time: one virtual display and one pvbatch at once.
     static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _one = ONE.lock().unwrap_or_else(|e| e.into_inner());
     let png = out.join("last.png");
     // Debian's pvbatch draws through X even off-screen: a virtual display of
     // our own where there is none (xvfb-run -a races with its own cleanup).
-    let display = std::env::var_os("DISPLAY")
-        .is_none()
-        .then(VirtualDisplay::start);
-    let mut c = Command::new("pvbatch");
-    if let Some(d) = &display {
-        c.env("DISPLAY", &d.name);
+    // Under load Xlib now and then fails to open a display whose server runs
+    // and printed nothing (CI, 2026-12-17: about one render in six with two
+    // other jobs on the two cores): that failure, and only that one, is tried
+    // again on a fresh server, three times in all.
+    let mut attempt = 0;
+    loop {
+        attempt += 1;
+        let mut display = std::env::var_os("DISPLAY")
+            .is_none()
+            .then(VirtualDisplay::start);
+        let mut c = Command::new("pvbatch");
+        if let Some(d) = &display {
+            c.env("DISPLAY", &d.name);
+        }
+        let o = c
+            .arg("--force-offscreen-rendering")
+            .arg(repo().join("scripts/vtk_render.py"))
+            .arg(out)
+            .arg(&png)
+            .output()
+            .expect("pvbatch runs");
+        let server = display.as_mut().map(VirtualDisplay::report);
+        drop(display);
+        let text = format!(
+            "{}{}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+            server.unwrap_or_default()
+        );
+        if o.status.success() {
+            break;
+        }
+        let no_connection = text.contains("bad X server connection");
+        assert!(
+            no_connection && attempt < 3,
+            "pvbatch (attempt {attempt}): {text}"
+        );
     }
-    let o = c
-        .arg("--force-offscreen-rendering")
-        .arg(repo().join("scripts/vtk_render.py"))
-        .arg(out)
-        .arg(&png)
-        .output()
-        .expect("pvbatch runs");
-    drop(display);
-    assert!(
-        o.status.success(),
-        "pvbatch: {}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
     let decoder = png::Decoder::new(std::io::BufReader::new(
         std::fs::File::open(&png).expect("the PNG was written"),
     ));
@@ -157,49 +174,78 @@ fn render(out: &Path) {
     );
 }
 
-/// An Xvfb server on a display number no other server holds, stopped on drop.
+/// An Xvfb server of our own, stopped on drop. It picks a free display itself
+/// and reports it on `-displayfd` once it accepts connections: a display chosen
+/// by a scan of lock files, waited for by its socket, could be dialled in the
+/// moment between the socket's creation and the server's listening, or be
+/// taken by a server started at the same time (seen in CI under load: "bad X
+/// server connection"). It is stopped with SIGTERM, so that it removes its
+/// lock and socket (SIGKILL left them behind in /tmp).
 struct VirtualDisplay {
     name: String,
     server: std::process::Child,
+    log: PathBuf,
 }
 
 impl VirtualDisplay {
     fn start() -> VirtualDisplay {
-        let base = 200 + (std::process::id() % 400) as usize;
-        let n = (base..base + 200)
-            .find(|n| !Path::new(&format!("/tmp/.X{n}-lock")).exists())
-            .expect("a free display number");
-        let server = Command::new("Xvfb")
+        use std::io::BufRead;
+        let log = std::env::temp_dir().join(format!("dem-xvfb-{}.log", std::process::id()));
+        let mut server = Command::new("Xvfb")
             .args([
-                format!(":{n}").as_str(),
+                "-displayfd",
+                "1",
                 "-screen",
                 "0",
                 "1280x1280x24",
                 "-nolisten",
                 "tcp",
             ])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::fs::File::create(&log).expect("a log file for Xvfb"))
             .spawn()
             .expect("Xvfb runs (apt-get install -y xvfb)");
-        let socket = format!("/tmp/.X11-unix/X{n}");
-        for _ in 0..200 {
-            if Path::new(&socket).exists() {
-                break;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(50));
-        }
+        let mut line = String::new();
+        let stdout = server.stdout.take().expect("Xvfb's stdout is piped");
+        let _ = std::io::BufReader::new(stdout).read_line(&mut line);
+        let Ok(n) = line.trim().parse::<u32>() else {
+            let _ = server.kill();
+            let _ = server.wait();
+            panic!(
+                "Xvfb reported no display ({line:?}): {}",
+                std::fs::read_to_string(&log).unwrap_or_default()
+            );
+        };
         VirtualDisplay {
             name: format!(":{n}"),
             server,
+            log,
         }
+    }
+
+    /// Whether the server still runs, and what it printed (for a failure).
+    fn report(&mut self) -> String {
+        let state = match self.server.try_wait() {
+            Ok(None) => "running".to_string(),
+            Ok(Some(status)) => format!("exited: {status}"),
+            Err(e) => format!("unknown: {e}"),
+        };
+        let printed = std::fs::read_to_string(&self.log).unwrap_or_default();
+        format!("Xvfb {} {state}; it printed: {printed}", self.name)
     }
 }
 
 impl Drop for VirtualDisplay {
     fn drop(&mut self) {
-        let _ = self.server.kill();
+        let stopped = Command::new("kill")
+            .arg(self.server.id().to_string())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !stopped {
+            let _ = self.server.kill();
+        }
         let _ = self.server.wait();
+        let _ = std::fs::remove_file(&self.log);
     }
 }
 
