@@ -69,6 +69,8 @@ fn settle(count: usize) -> Result<f64, Box<dyn Error>> {
         ],
         sinks: Vec::new(),
         hopper: None,
+        gate: None,
+        outside_walls_allowed: false,
         limits: Default::default(),
         // The default: end once every bead is slower than 1 % of sqrt(g d) for 0.1 s.
         end_when_still: Some(Default::default()),

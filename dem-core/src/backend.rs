@@ -24,6 +24,10 @@ pub struct Fields {
     /// (`State::wall_loads`): recorded only when the scene asks
     /// (`output.wall_loads`), empty otherwise.
     pub wall_loads: bool,
+    /// Every contact's force at the last force evaluation
+    /// (`State::contact_forces`): recorded only when the scene asks for
+    /// coarse-grained fields (`output.fields`), and not part of `ALL`.
+    pub contact_forces: bool,
 }
 
 impl Fields {
@@ -37,8 +41,9 @@ impl Fields {
         torques: false,
         contacts: false,
         wall_loads: false,
+        contact_forces: false,
     };
-    /// Every array.
+    /// Every array but the contact list.
     pub const ALL: Fields = Fields {
         positions: true,
         velocities: true,
@@ -48,6 +53,7 @@ impl Fields {
         torques: true,
         contacts: true,
         wall_loads: true,
+        contact_forces: false,
     };
     /// What a saved state needs to restart a run.
     pub const MOTION: Fields = Fields {
@@ -59,6 +65,7 @@ impl Fields {
         torques: false,
         contacts: false,
         wall_loads: false,
+        contact_forces: false,
     };
 }
 
@@ -108,6 +115,33 @@ pub struct State {
     /// Each wall's load, and each touched element's, at the last force
     /// evaluation (`crate::wall_loads`); empty unless asked for and recorded.
     pub wall_loads: WallLoads,
+    /// Every contact's force at the last force evaluation; empty unless
+    /// asked for, and `recorded: false` where the backend keeps none.
+    pub contact_forces: ContactForces,
+}
+
+/// The contacts of the last force evaluation, for coarse graining
+/// (`Fields::contact_forces`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ContactForces {
+    /// Whether the backend recorded them: the CPU backend does when the
+    /// scene asks for fields (`output.fields`); the GPU backend does not.
+    pub recorded: bool,
+    /// Each touching pair once, in the order of `a`'s id: the ids (`a < b`)
+    /// and the force on `a`, N.
+    pub pairs: Vec<PairForce>,
+    /// Each wall contact, in the order of the particles' ids: the particle's
+    /// id and what the wall does to it.
+    pub walls: Vec<(u32, crate::wall_loads::WallHit)>,
+}
+
+/// One pair's contact force.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairForce {
+    pub a: u32,
+    pub b: u32,
+    /// On `a`, N (on `b` it is the opposite).
+    pub force_on_a: [f64; 3],
 }
 
 /// One particle taken out by a sink.

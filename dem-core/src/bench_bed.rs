@@ -111,6 +111,8 @@ pub fn bed_of(n: usize, restitution: f64, particles: BedParticles) -> Scene {
         ],
         sinks: vec![],
         hopper: None,
+        gate: None,
+        outside_walls_allowed: false,
         limits: Limits::default(),
         end_when_still: None,
     }

@@ -22,6 +22,28 @@ impl fmt::Display for Num {
     }
 }
 
+/// A time as messages print it, s: to the microsecond with trailing zeros
+/// dropped (0.18, 0.179946, 1.2), in exponent form below 1e-4 s; a run's
+/// clock (steps times the step) would otherwise print 17 digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Secs(pub f64);
+
+impl fmt::Display for Secs {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let t = self.0;
+        if t != 0.0 && t.is_finite() && t.abs() < 1e-4 {
+            return write!(f, "{t:.3e}");
+        }
+        let fixed = format!("{t:.6}");
+        let trimmed = if fixed.contains('.') {
+            fixed.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            &fixed
+        };
+        f.write_str(if trimmed == "-0" { "0" } else { trimmed })
+    }
+}
+
 /// A scene that cannot be run as written.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneError {
@@ -34,6 +56,15 @@ pub struct SceneError {
 }
 
 impl SceneError {
+    /// The error with the load's warnings so far added to its problem (a
+    /// unit slip that explains it: a mesh in millimetres).
+    pub fn noting(mut self, warnings: &[String]) -> Self {
+        for w in warnings {
+            self.problem.push_str(&format!("; note: {w}"));
+        }
+        self
+    }
+
     pub fn new(
         place: impl Into<String>,
         problem: impl Into<String>,

@@ -43,7 +43,9 @@ pub mod tolerance;
 pub mod verify;
 pub mod wall_loads;
 
-pub use backend::{Backend, Discharge, Fields, Saved, StageTimes, Start, State, Summary};
+pub use backend::{
+    Backend, ContactForces, Discharge, Fields, PairForce, Saved, StageTimes, Start, State, Summary,
+};
 pub use error::{MachineError, Partner, RunError, SceneError, StartError};
 pub use model::Model;
 pub use real::Real;

@@ -604,6 +604,7 @@ mod tests {
             torques: Vec::new(),
             contact_counts: Vec::new(),
             wall_loads: Default::default(),
+            contact_forces: Default::default(),
         }
     }
 

@@ -273,7 +273,7 @@ fn a_hopper_fill_poured_down_the_centre_loads_as_a_pour() {
     assert!(m.particles.is_empty());
     assert_eq!(m.pour.len(), 2000);
     assert!(m.last_pour_time().unwrap() < 1.0);
-    assert_eq!(m.gate_open_time, Some(1.6));
+    assert_eq!(m.gate_open_time(), Some(1.6));
     // Centred across the hopper's 14 cm, within the 4 cm band. (In 0.4 s the
     // batches would not fit: 2000 beads in 0.4 s at 1 m/s through 4 x 5 cm.)
     assert!(m

@@ -100,6 +100,10 @@ impl<R: Real> Laws<R> {
     }
 }
 
+/// Each particle's pair contacts where it is body a, as the gather records
+/// them for fields: the partner's index and the force on the particle.
+pub type PairHits<R> = Vec<Vec<(u32, Vector3<R>)>>;
+
 /// What the force stage found for one particle.
 #[derive(Clone, Copy, Debug)]
 pub struct Gathered<R: Real> {
@@ -144,6 +148,10 @@ pub struct Scratch<R: Real> {
     /// The wall contacts of the particle last summed, when the wall loads
     /// are recorded (`Walls::record_loads`).
     pub(crate) hits: Vec<WallHit>,
+    /// The gather's pair contacts of the particle last summed where it is
+    /// body a (partner's index, force on it), when `record_pairs` (fields).
+    pub(crate) pairs: Vec<(u32, Vector3<R>)>,
+    pub(crate) record_pairs: bool,
 }
 
 impl<R: Real> Default for Scratch<R> {
@@ -152,6 +160,8 @@ impl<R: Real> Default for Scratch<R> {
             touches: Vec::new(),
             manifolds: Vec::new(),
             hits: Vec::new(),
+            pairs: Vec::new(),
+            record_pairs: false,
         }
     }
 }
@@ -178,6 +188,7 @@ pub fn gather<R: Real>(
         contacts: 0,
         deepest: Deepest::NONE,
     };
+    scratch.pairs.clear();
 
     for &j in lists.particles.of(i) {
         let other = &particles[j as usize];
@@ -197,6 +208,9 @@ pub fn gather<R: Real>(
             sum.contacts += 1;
             let r_min = a.radius.min(b.radius);
             sum.deepest.raise(overlap, r_min, a.id, Some(b.id), 0);
+            if scratch.record_pairs {
+                scratch.pairs.push((j, f.force_on_a));
+            }
         } else {
             sum.force -= f.force_on_a;
             sum.torque += f.torque_on_b;
@@ -320,12 +334,27 @@ impl<R: Real> CpuBackend<R> {
             Some(slots) => {
                 slots.resize_with(particles.len(), Vec::new);
                 let outputs = forces.zip(slots.par_iter_mut());
-                each_particle(outputs, springs, |scratch, i, ((f, t), h), s| {
-                    let g = gather(scratch, i, s);
-                    (*f, *t) = (g.force, g.torque);
-                    std::mem::swap(h, &mut scratch.hits);
-                    (g.contacts as usize, g.deepest)
-                })
+                match &mut self.pair_hits {
+                    None => each_particle(outputs, springs, |scratch, i, ((f, t), h), s| {
+                        let g = gather(scratch, i, s);
+                        (*f, *t) = (g.force, g.torque);
+                        std::mem::swap(h, &mut scratch.hits);
+                        (g.contacts as usize, g.deepest)
+                    }),
+                    // Fields: the pair contacts too.
+                    Some(pair_slots) => {
+                        pair_slots.resize_with(particles.len(), Vec::new);
+                        let outputs = outputs.zip(pair_slots.par_iter_mut());
+                        each_particle(outputs, springs, |scratch, i, (((f, t), h), p), s| {
+                            scratch.record_pairs = true;
+                            let g = gather(scratch, i, s);
+                            (*f, *t) = (g.force, g.torque);
+                            std::mem::swap(h, &mut scratch.hits);
+                            std::mem::swap(p, &mut scratch.pairs);
+                            (g.contacts as usize, g.deepest)
+                        })
+                    }
+                }
             }
         });
         self.contacts = contacts;

@@ -29,6 +29,7 @@
 // stage's method on `CpuBackend` and what only that stage uses.
 mod checks;
 mod contact_counts;
+mod contact_forces;
 mod forces;
 mod integrate;
 mod neighbours;
@@ -134,6 +135,10 @@ pub struct CpuBackend<R: Real = f64> {
     /// Each particle's wall contacts at the last force evaluation, in the
     /// particles' order, when the scene asks for wall loads (forces.rs).
     wall_hits: Option<Vec<Vec<WallHit>>>,
+    /// Each particle's pair contacts where it is body a (the partner's index
+    /// and the force on it), when the scene asks for fields and the gather
+    /// runs (pair-once mode keeps them in its buffer): forces.rs.
+    pair_hits: Option<forces::PairHits<R>>,
 }
 
 impl<R: Real> CpuBackend<R> {
@@ -229,6 +234,11 @@ impl<R: Real> CpuBackend<R> {
             )));
         }
         let skin = R::of(options.skin * 2.0 * max_radius);
+        let pairs = (options
+            .pairs_once
+            .unwrap_or(model.has_polyhedra() || count <= PAIRS_ONCE_UP_TO)
+            && !model.contact.tangential.has_history())
+        .then(PairBuffer::default);
         Ok(Self {
             model: model.without_particles(),
             options,
@@ -238,7 +248,7 @@ impl<R: Real> CpuBackend<R> {
             walls: Walls::new(
                 &model.walls,
                 max_radius * (1.0 + 2.0 * options.skin),
-                model.output.wall_loads.is_some(),
+                model.output.wall_loads.is_some() || model.output.fields.is_some(),
                 voxel,
             ),
             particles: Vec::new(),
@@ -246,11 +256,8 @@ impl<R: Real> CpuBackend<R> {
             torque: Vec::new(),
             springs: None,
             lists: NeighbourList::new(skin),
-            pairs: (options
-                .pairs_once
-                .unwrap_or(model.has_polyhedra() || count <= PAIRS_ONCE_UP_TO)
-                && !model.contact.tangential.has_history())
-            .then(PairBuffer::default),
+            pair_hits: (model.output.fields.is_some() && pairs.is_none()).then(Vec::new),
+            pairs,
             steps: 0,
             contacts: 0,
             deepest: Deepest::NONE,
@@ -264,7 +271,8 @@ impl<R: Real> CpuBackend<R> {
             voxel: R::of(voxel),
             warnings: Vec::new(),
             times: StageTimes::default(),
-            wall_hits: model.output.wall_loads.map(|_| Vec::new()),
+            wall_hits: (model.output.wall_loads.is_some() || model.output.fields.is_some())
+                .then(Vec::new),
         })
     }
 
@@ -378,9 +386,12 @@ impl<R: Real> CpuBackend<R> {
 impl<R: Real> Backend for CpuBackend<R> {
     fn describe(&self) -> String {
         format!(
-            "cpu ({}, {} threads, skin {} d{})",
+            "cpu ({}, {}, skin {} d{})",
             std::any::type_name::<R>(),
-            self.pool.current_num_threads(),
+            match self.pool.current_num_threads() {
+                1 => "1 thread".to_string(),
+                n => format!("{n} threads"),
+            },
             self.options.skin,
             if self.pairs.is_some() {
                 ", pairs once"
@@ -450,11 +461,17 @@ impl<R: Real> Backend for CpuBackend<R> {
             wall_loads: match (&self.wall_hits, fields.wall_loads) {
                 (Some(hits), true) => wall_loads::sum(
                     &self.model.walls,
+                    self.model.wall_bands.as_ref(),
                     by_id
                         .iter()
                         .map(|&i| (ps[i].pos.to_f64(), hits[i].as_slice())),
                 ),
                 _ => WallLoads::default(),
+            },
+            contact_forces: if fields.contact_forces {
+                self.contact_forces(&by_id)
+            } else {
+                Default::default()
             },
         }
     }

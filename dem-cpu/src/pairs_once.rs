@@ -214,6 +214,18 @@ impl<R: Real> PairBuffer<R> {
     }
 }
 
+impl<R: Real> PairBuffer<R> {
+    /// The touching pairs of the last evaluation: the owner's index (body a,
+    /// the lower id), the partner's, and the force on the owner.
+    pub fn touching(&self) -> impl Iterator<Item = (u32, u32, Vector3<R>)> + '_ {
+        self.pairs
+            .iter()
+            .zip(&self.results)
+            .filter(|(_, r)| r.touching)
+            .map(|(&(i, j), r)| (i, j, r.force_on_a))
+    }
+}
+
 impl<R: Real> crate::CpuBackend<R> {
     /// Listed pairs that hold last step's separating axis (pair-once mode;
     /// 0 otherwise): how the tests see that the hints are in use.

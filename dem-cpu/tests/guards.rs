@@ -54,11 +54,13 @@ fn a_step_left_out_is_t_c_over_20_of_the_shortest_contact() {
     let m = 4.0 / 3.0 * PI * R.powi(3) * 1600.0;
     let z = damping_ratio(0.4);
     let tc = PI / ((3.2e5 / (m / 2.0)).sqrt() * (1.0 - z * z).sqrt());
+    // Rounded down to a whole number of steps per output interval (0.01 s).
+    let want = per_interval(tc / 20.0);
     assert!(
-        (model.time_step - tc / 20.0).abs() < 1e-12 * tc,
+        (model.time_step - want).abs() < 1e-12 * tc,
         "{} against {}",
         model.time_step,
-        tc / 20.0
+        want
     );
     let report = model.time_step_report.as_ref().unwrap();
     assert!(report.chosen);
@@ -154,12 +156,19 @@ fn a_stiff_tangential_spring_sets_a_stricter_step() {
     let wt = (10.0 * 3.2e5 * 7.0 / m).sqrt();
     let r = model.time_step_report.as_ref().unwrap();
     assert!(r.reason().contains("tangential spring"), "{}", r.reason());
+    let want = per_interval(0.25 * 2.0 / wt);
     assert!(
-        (model.time_step - 0.25 * 2.0 / wt).abs() < 1e-9 * model.time_step,
+        (model.time_step - want).abs() < 1e-9 * model.time_step,
         "{} against {}",
         model.time_step,
-        0.5 / wt
+        want
     );
+}
+
+/// A chosen step `dt` as the scene takes it: rounded down to a whole number
+/// of steps per output interval (the default 0.01 s).
+fn per_interval(dt: f64) -> f64 {
+    0.01 / (0.01 / dt).ceil()
 }
 
 #[test]
@@ -226,6 +235,7 @@ fn a_particle_a_sink_takes_out_below_the_walls_never_trips_the_box() {
     let text = format!(
         r#"Scene(name: "sink", gravity: (0, 0, -9.81), time_step: 1e-5, end_time: 1, materials: [{BEAD}],
         particles: [Particle(shape: Sphere(radius: {R}), material: "bead", position: (0, 0, 0.01))],
+        outside_walls_allowed: true,
         walls: [(name: "ledge", shape: Polygon(vertices: [(0.01, -0.05, 0), (0.05, -0.05, 0),
             (0.05, 0.05, 0), (0.01, 0.05, 0)]))],
         sinks: [(point: (0, 0, -0.1), normal: (0, 0, 1))])"#

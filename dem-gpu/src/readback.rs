@@ -314,6 +314,7 @@ pub(crate) fn wall_loads(gpu: &Gpu, run: &Run, model: &Model) -> WallLoads {
         .collect();
     let mut loads = dem_core::wall_loads::sum(
         &model.walls,
+        model.wall_bands.as_ref(),
         per_particle.iter().map(|(x, h)| (*x, h.as_slice())),
     );
     loads.missed = missed;

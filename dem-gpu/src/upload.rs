@@ -463,7 +463,7 @@ pub(crate) fn upload_contents(
             gpu.storage("springs a", springs[0]),
             gpu.storage("springs b", springs[1]),
         ],
-        wall_hits: match (&contents.wall_hits, model.output.wall_loads) {
+        wall_hits: match (&contents.wall_hits, model.output.wall_loads.as_ref()) {
             (Some(h), _) => gpu.storage("wall hits", h),
             (None, Some(_)) => per_slot("wall hits", MAX_WALL_HITS * size_of::<WallHit>()),
             (None, None) => gpu.zeroed("wall hits", size_of::<WallHit>() as u64),

@@ -3,11 +3,14 @@
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Plots discharged fraction against time; one series per (label, points).
+/// The discharged fraction over time, one line per series, the gate's
+/// opening marked (the legend at the top left, where a discharge curve,
+/// rising to the right, never is).
 pub fn discharge_chart(
     path: &Path,
     title: &str,
     series: &[(String, Vec<(f64, f64)>)],
+    gate: Option<f64>,
 ) -> Result<(), String> {
     let t_max = series
         .iter()
@@ -40,11 +43,26 @@ pub fn discharge_chart(
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
     }
+    if let Some(t) = gate.filter(|t| *t > 0.0 && *t < t_max) {
+        let grey = RGBColor(110, 110, 110);
+        let dashes = (0..20).map(|k| {
+            let (a, b) = (k as f64 / 20.0, (k as f64 + 0.5) / 20.0);
+            PathElement::new(vec![(t, a), (t, b)], grey.stroke_width(1))
+        });
+        chart.draw_series(dashes).map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Text::new(
+                format!(" gate opens, {} s", dem_core::error::Secs(t)),
+                (t, 0.06),
+                ("sans-serif", 14).into_font().color(&grey),
+            )))
+            .map_err(|e| e.to_string())?;
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
+        .position(SeriesLabelPosition::UpperLeft)
         .draw()
         .map_err(|e| e.to_string())?;
     root.present().map_err(|e| e.to_string())

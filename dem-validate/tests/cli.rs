@@ -234,7 +234,10 @@ fn a_run_writes_its_curve_trace_summary_and_chart() {
         fields[4]
     );
     let summary = read(&out.join("summary.json"));
-    assert!(summary.contains("\"status\": \"finished\""), "{summary}");
+    assert!(
+        summary.contains("\"status\": \"finished at --until 0.02 s, before the scene's end_time"),
+        "{summary}"
+    );
     assert!(summary.contains("\"steps\": 2000"), "{summary}");
     assert!(read(&out.join("discharge.svg")).contains("<svg"));
 }
@@ -396,7 +399,7 @@ fn a_run_prints_its_model_and_ends_once_nothing_moves() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value =
         serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
-    assert_eq!(summary["status"], "finished");
+    assert_eq!(summary["status"], "finished at the scene's end_time, 0.8 s");
     assert!((summary["simulated_time_s"].as_f64().unwrap() - 0.8).abs() < 1e-9);
 }
 
@@ -413,7 +416,10 @@ fn a_scene_without_a_time_step_runs_with_the_chosen_one_and_says_why() {
     assert!(!err.contains("warning"), "{err}");
     let summary = read(&out.join("summary.json"));
     assert!(
-        summary.contains("\"time_step_reason\": \"time step 4.196e-6 s (chosen"),
+        // t_c / 20 = 4.196e-6 s, rounded down to 0.01 s / 2384 = 4.195e-6 s.
+        summary.contains(
+            "\"time_step_reason\": \"time step 4.195e-6 s (chosen as t_c / 20, rounded down to 2384 steps"
+        ),
         "{summary}"
     );
 }
@@ -455,7 +461,10 @@ fn a_guard_in_warn_mode_is_printed_once_and_kept_in_the_summary() {
     assert_eq!(err.matches("left the domain").count(), 1, "{err}");
     let summary = read(&out.join("summary.json"));
     assert!(summary.contains("\"guard\": \"LeftDomain\""), "{summary}");
-    assert!(summary.contains("\"status\": \"finished\""), "{summary}");
+    assert!(
+        summary.contains("\"status\": \"finished at the scene's end_time"),
+        "{summary}"
+    );
 }
 
 #[test]

@@ -140,7 +140,7 @@ fn assert_wall_loads_written(out: &Path, every: f64) {
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("time_s,wall,fx_n,fy_n,fz_n,tx_n_m,ty_n_m,tz_n_m,contacts")
+        Some("time_s,wall,fx_n,fy_n,fz_n,tx_n_m,ty_n_m,tz_n_m,contacts,averaged_over_s")
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     let times: Vec<f64> = rows.iter().map(|r| r[0].parse().unwrap()).collect();

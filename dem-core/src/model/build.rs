@@ -5,6 +5,7 @@
 use super::checks::{
     check_no_overlaps, check_polygon, check_region, check_shape_capacity, finite3, positive,
 };
+use super::containment::{check_held, SourceRange};
 use super::limits::{self, LoadOptions};
 use super::pour::{self, PourSpec};
 use super::shapes::ShapeTable;
@@ -49,12 +50,21 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
             "give the interval of the ParaView frames in s, e.g. 0.05, or leave it out",
         )?;
     }
-    if let Some(w) = scene.output.wall_loads {
+    if let Some(w) = &scene.output.wall_loads {
         positive(
             "output.wall_loads.interval",
             w.interval,
             "give the interval of the wall-load samples in s, e.g. 0.01, or leave wall_loads out",
         )?;
+        if let Some(a) = w.average {
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(SceneError::new(
+                    "output.wall_loads.average",
+                    format!("{} is not a time", Num(a)),
+                    "give the time each sample averages over in s (0: none), or leave it out for one contact time",
+                ));
+            }
+        }
     }
     if !finite3(&scene.gravity) {
         return Err(SceneError::new(
@@ -168,7 +178,6 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
     let mut wall_specs = Vec::new();
     let mut sinks = scene.sinks.clone();
     let mut sources: Vec<(String, ParticleSource)> = Vec::new();
-    let mut gate_open_time = None;
     if let Some(h) = &scene.hopper {
         h.check().map_err(|(field, problem, fix)| {
             SceneError::new(format!("hopper.{field}"), problem, fix)
@@ -185,8 +194,8 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
         wall_specs.extend(parts.walls.into_iter().map(|w| ("hopper".to_string(), w)));
         sinks.push(parts.sink);
         sources.push(("hopper.fill".into(), parts.fill));
-        gate_open_time = Some(h.gate_open_time);
     }
+    let hopper_walls = wall_specs.len();
     wall_specs.extend(
         scene
             .walls
@@ -242,7 +251,9 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
     let mut particles = Vec::new();
     let mut shapes = ShapeTable::with_options(options.clone());
     let mut later = Vec::new();
+    let mut ranges = Vec::new();
     for (place, source) in &sources {
+        let (now, poured) = (particles.len(), later.len());
         add_particles(
             place,
             source,
@@ -257,10 +268,29 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
                 later: &mut later,
             },
         )?;
+        let range = |poured, first, count| SourceRange {
+            place: place.clone(),
+            first,
+            count,
+            poured,
+        };
+        ranges.push(range(false, now, particles.len() - now));
+        ranges.push(range(true, poured, later.len() - poured));
     }
     let shapes = shapes.shapes;
+    let unit_warnings = super::units::warnings(scene, &materials, &shapes, &walls, hopper_walls);
     check_shape_capacity(&shapes, &scene.contact)?;
     check_no_overlaps(&particles, &shapes, &walls)?;
+    if !scene.outside_walls_allowed {
+        let present: Vec<Vec<&WallElement<f64>>> = walls
+            .iter()
+            .filter(|w| w.removed_at != Some(0.0))
+            .map(|w| w.elements.iter().collect())
+            .collect();
+        let poured: Vec<&ParticleInit> = later.iter().map(|(_, p)| p).collect();
+        check_held(&particles, &poured, &ranges, &present, &gravity)
+            .map_err(|e| e.noting(&unit_warnings))?;
+    }
     // Poured particles in order of entry (sources in scene order at equal
     // times), numbered after those there at the start.
     later.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -289,6 +319,7 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
         &all,
         &scene.contact,
         &wall_materials,
+        scene.output.interval,
     )?;
     let time_step = match (&report, scene.time_step) {
         (Some(r), _) => r.time_step,
@@ -312,7 +343,16 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
             particle,
         })
         .collect();
+    let gate = super::gate::gate_of(scene, &walls, hopper_walls)?;
+    let wall_bands = wall_bands(scene, &walls, hopper_walls, &gravity)?;
     let mut warnings = wall_warnings;
+    warnings.extend(unit_warnings);
+    warnings.extend(super::gate::late_gate_warning(
+        &walls,
+        gate.as_ref(),
+        scene.end_time,
+        "end_time",
+    ));
     warnings.extend(report.iter().filter_map(|r| r.warning()));
     if let Some(r) = &scene.limits.domain {
         if !finite3(&r.min) || !finite3(&r.max) || (0..3).any(|k| r.max[k] <= r.min[k]) {
@@ -354,7 +394,8 @@ pub(super) fn build(scene: &Scene, file: &str, options: &LoadOptions) -> Result<
         sinks,
         limits: scene.limits.clone(),
         guards,
-        gate_open_time,
+        gate,
+        wall_bands,
         end_when_still,
     })
 }
@@ -407,6 +448,39 @@ fn still_rule(
         duration: still.duration,
         after,
     }))
+}
+
+/// The bands of `output.wall_loads.pressure`, if asked for.
+fn wall_bands(
+    scene: &Scene,
+    walls: &[ModelWall],
+    hopper_walls: usize,
+    gravity: &Vector3<f64>,
+) -> Result<Option<crate::wall_loads::Bands>, SceneError> {
+    let Some(p) = scene
+        .output
+        .wall_loads
+        .as_ref()
+        .and_then(|w| w.pressure.as_ref())
+    else {
+        return Ok(None);
+    };
+    let place = "output.wall_loads.pressure";
+    let Some(k) = scene.walls.iter().position(|w| w.name == p.wall) else {
+        return Err(SceneError::new(
+            format!("{place}.wall"),
+            format!("names the wall '{}', which the scene does not have", p.wall),
+            "name one of the scene's walls (its name field)",
+        ));
+    };
+    let Some(up) = (-gravity).try_normalize(0.0) else {
+        return Err(SceneError::new(
+            place,
+            "the scene has no gravity to say which way is up",
+            "give gravity, or leave pressure out",
+        ));
+    };
+    crate::wall_loads::Bands::of(walls, hopper_walls + k, p.bands, up, place).map(Some)
 }
 
 /// A domain the scene gives must hold every pour's region: a particle poured
@@ -801,7 +875,10 @@ pub(super) fn add_particles(
             .map_err(|n| {
                 SceneError::new(
                     format!("{place}.count"),
-                    format!("only {n} of {count} particles fit in the region at this spacing"),
+                    format!(
+                        "only {n} of {count} particles fit in the region at this spacing{}",
+                        super::units::size_hint(r, region)
+                    ),
                     "enlarge the region, lower the count or the gap",
                 )
             })?;
@@ -842,7 +919,7 @@ pub(super) fn add_particles(
             limits::check_random_fraction(place, *count, r_volume, region)?;
             let radii: Vec<f64> = drawn.iter().map(|&c| classes.radii[c]).collect();
             let placed = generate::random_sized(&radii, region, *seed, walls).map_err(|n| {
-                SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids)"), "enlarge the region or use Lattice")
+                SceneError::new(format!("{place}.count"), format!("only {n} of {count} particles found room (random placement jams near 38 % solids){}", super::units::size_hint(r, region)), "enlarge the region or use Lattice")
             })?;
             for (c, (p, v)) in drawn.into_iter().zip(placed) {
                 let q = random_turn(c);

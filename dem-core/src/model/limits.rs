@@ -323,8 +323,9 @@ pub fn check_random_fraction(
         return Err(SceneError::new(
             format!("{place}.count"),
             format!(
-                "{count} particles of bounding radius {radius:.3e} m would fill {:.0} % of the region, and random placement jams near 38 % solids",
-                100.0 * fraction
+                "{count} particles of bounding radius {radius:.3e} m would fill {:.0} % of the region, and random placement jams near 38 % solids{}",
+                100.0 * fraction,
+                super::units::size_hint(radius, region)
             ),
             format!(
                 "enlarge the region, lower the count to below {:.0}, or use Lattice",

@@ -7,6 +7,8 @@
 
 mod build;
 mod checks;
+mod containment;
+pub mod gate;
 pub mod guards;
 pub mod limits;
 mod plan;
@@ -14,9 +16,11 @@ pub mod pour;
 pub mod shapes;
 pub mod sizes;
 pub mod time_step;
+pub mod units;
 pub mod wall_files;
 
 pub use checks::START_OVERLAP_TOLERANCE;
+pub use gate::{Gate, GateChoice};
 pub use guards::Guards;
 pub use limits::LoadOptions;
 pub use plan::{plan, rotation_matters, Choice};
@@ -111,8 +115,11 @@ pub struct Model {
     pub limits: Limits,
     /// The run-time guards' bounds (domain, speed), from `limits` and the start.
     pub guards: Guards,
-    /// When the hopper's gate opens, if there is one.
-    pub gate_open_time: Option<f64>,
+    /// The gate, if a wall is removed (`gate.rs`): the hopper's, the one the
+    /// scene names, or the earliest removed wall.
+    pub gate: Option<Gate>,
+    /// The wall whose load is banded by height (`output.wall_loads.pressure`).
+    pub wall_bands: Option<crate::wall_loads::Bands>,
     /// When the run may end early because nothing moves (`ending.rs`).
     pub end_when_still: Option<StillRule>,
 }
@@ -202,9 +209,15 @@ impl Model {
             sinks: self.sinks.clone(),
             limits: self.limits.clone(),
             guards: self.guards.clone(),
-            gate_open_time: self.gate_open_time,
+            gate: self.gate.clone(),
+            wall_bands: self.wall_bands.clone(),
             end_when_still: self.end_when_still,
         }
+    }
+
+    /// When the gate opens, s, if there is one.
+    pub fn gate_open_time(&self) -> Option<f64> {
+        self.gate.as_ref().map(|g| g.time)
     }
 
     /// Total mass of all particles, those poured in later included, kg.

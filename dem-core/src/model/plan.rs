@@ -3,6 +3,7 @@
 //! scene needs more). A run prints this at its start (`dem-validate run`);
 //! every choice that is "off" costs nothing in the step.
 
+use super::GateChoice;
 use super::Model;
 use crate::physics::contact_law::{NormalModel, TangentialModel};
 use crate::physics::integrator::Integrator;
@@ -112,7 +113,7 @@ pub fn plan(model: &Model) -> Vec<Choice> {
         .iter()
         .filter_map(|w| {
             w.removed_at
-                .map(|t| format!("{} at {} s", w.name, crate::error::Num(t)))
+                .map(|t| format!("{} at {} s", w.name, crate::error::Secs(t)))
         })
         .collect();
     let elements: usize = model.walls.iter().map(|w| w.elements.len()).sum();
@@ -128,6 +129,29 @@ pub fn plan(model: &Model) -> Vec<Choice> {
             )
         },
     ));
+    if let Some(g) = &model.gate {
+        let w = &model.walls[g.wall].name;
+        let t = crate::error::Secs(g.time);
+        let (chosen, why) = match g.chosen {
+            GateChoice::Hopper => (
+                format!("the hopper's gate, at {t} s"),
+                "hopper.gate_open_time".to_string(),
+            ),
+            GateChoice::Named => (
+                format!("{w} at {t} s"),
+                "the scene names it (gate)".to_string(),
+            ),
+            GateChoice::Earliest => (
+                format!("{w} at {t} s"),
+                "the earliest removed wall; name another with gate: \"<wall name>\"".to_string(),
+            ),
+        };
+        out.push(choice(
+            "gate",
+            chosen,
+            &format!("{why}: t50, t90, the kinetic energy at the gate and the flow-pattern tags count from it"),
+        ));
+    }
     out.push(choice(
         "sinks",
         format!("{}", model.sinks.len()),
@@ -144,11 +168,11 @@ pub fn plan(model: &Model) -> Vec<Choice> {
         out.push(choice(
             "pour",
             format!(
-                "{} particles ({mass:.3e} kg) in {} batches from {:.4} s to {:.4} s",
+                "{} particles ({mass:.3e} kg) in {} batches from {} s to {} s",
                 model.pour.len(),
                 batches.len(),
-                first.time,
-                last.time
+                crate::error::Secs(first.time),
+                crate::error::Secs(last.time)
             ),
             "each enters when due and its place is clear, else waits with those after it",
         ));
@@ -157,9 +181,9 @@ pub fn plan(model: &Model) -> Vec<Choice> {
         Some(r) => format!(
             ", or once every particle is slower than {:.2e} m/s for {} s{}",
             r.speed,
-            crate::error::Num(r.duration),
+            crate::error::Secs(r.duration),
             if r.after > 0.0 {
-                format!(" after {} s", crate::error::Num(r.after))
+                format!(" after {} s", crate::error::Secs(r.after))
             } else {
                 String::new()
             }
@@ -168,7 +192,7 @@ pub fn plan(model: &Model) -> Vec<Choice> {
     };
     out.push(choice(
         "end",
-        format!("at {} s", crate::error::Num(model.end_time)),
+        format!("at {} s", crate::error::Secs(model.end_time)),
         &format!("or when every particle has left{still}"),
     ));
     out

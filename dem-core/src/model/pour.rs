@@ -179,9 +179,10 @@ pub fn batches(
             place,
             "rate",
             format!(
-                "a batch of about {:.3e} particles would fill {} % of the region, and random placement jams near 38 % solids",
+                "a batch of about {:.3e} particles would fill {} % of the region, and random placement jams near 38 % solids{}",
                 expected / cuts as f64,
-                percent(batch_solid / region_volume)
+                percent(batch_solid / region_volume),
+                super::units::size_hint(classes.max_radius(), spec.region)
             ),
             "enlarge the region, lower the rate, or give a shorter interval",
         ));
@@ -221,9 +222,10 @@ pub fn batches(
                 place,
                 "rate",
                 format!(
-                    "a batch of {} particles would fill {} % of the region, and random placement jams near 38 % solids",
+                    "a batch of {} particles would fill {} % of the region, and random placement jams near 38 % solids{}",
                     members.len(),
-                    percent(solid / volume)
+                    percent(solid / volume),
+                    super::units::size_hint(r_max, spec.region)
                 ),
                 "enlarge the region, lower the rate, or give a shorter interval",
             ));

@@ -67,6 +67,10 @@ pub struct TimeStepReport {
     pub time_step: f64,
     /// The step was chosen (the scene left `time_step` out).
     pub chosen: bool,
+    /// A chosen step is rounded down to a whole number of steps per output
+    /// interval, so that samples fall on the interval's multiples (0.3 s,
+    /// not 0.299911 s): those steps, and the interval (s).
+    pub per_interval: Option<(u64, f64)>,
     /// The contact of the shortest duration.
     pub governing: ContactScale,
     pub steps_per_contact: f64,
@@ -79,10 +83,18 @@ impl TimeStepReport {
     pub fn reason(&self) -> String {
         let g = &self.governing;
         let how = if self.chosen {
-            if self.time_step < g.contact_time / CHOSEN_STEPS_PER_CONTACT {
+            let by_limit = CHOSEN_FRACTION_OF_LIMIT * self.strictest.stability_limit;
+            let rule = if by_limit < g.contact_time / CHOSEN_STEPS_PER_CONTACT {
                 format!("chosen as {CHOSEN_FRACTION_OF_LIMIT} of the stability limit")
             } else {
                 format!("chosen as t_c / {CHOSEN_STEPS_PER_CONTACT}")
+            };
+            match self.per_interval {
+                Some((n, interval)) => format!(
+                    "{rule}, rounded down to {n} steps per output interval of {} s",
+                    crate::error::Secs(interval)
+                ),
+                None => rule,
             }
         } else {
             "from the scene".to_string()
@@ -246,6 +258,7 @@ pub fn choose(
     particles: &[ParticleInit],
     contact: &ContactModel,
     wall_materials: &[usize],
+    output_interval: f64,
 ) -> Result<Option<TimeStepReport>, SceneError> {
     let scales = contact_scales(materials, particles, contact, wall_materials);
     let shortest = |key: fn(&ContactScale) -> f64| {
@@ -269,16 +282,18 @@ pub fn choose(
     };
     let tc = governing.contact_time;
     let limit = strictest.stability_limit;
-    let (time_step, chosen) = match given {
-        Some(dt) => (dt, false),
-        None => (
-            (tc / CHOSEN_STEPS_PER_CONTACT).min(CHOSEN_FRACTION_OF_LIMIT * limit),
-            true,
-        ),
+    let (time_step, chosen, per_interval) = match given {
+        Some(dt) => (dt, false, None),
+        None => {
+            let dt = (tc / CHOSEN_STEPS_PER_CONTACT).min(CHOSEN_FRACTION_OF_LIMIT * limit);
+            let n = (output_interval / dt).ceil().max(1.0);
+            (output_interval / n, true, Some((n as u64, output_interval)))
+        }
     };
     let report = TimeStepReport {
         time_step,
         chosen,
+        per_interval,
         steps_per_contact: tc / time_step,
         governing,
         strictest,

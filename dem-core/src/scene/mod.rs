@@ -50,6 +50,18 @@ pub struct Scene {
     pub walls: Vec<Wall>,
     #[serde(default)]
     pub sinks: Vec<Sink>,
+    /// The removed wall that is the gate, by name (`gate: "gate"`): the
+    /// discharge figures (t50, t90, the kinetic energy at the gate, the
+    /// flow-pattern tags) count from its removal. Left out, the earliest
+    /// removed wall is the gate (the lab hopper's gate in a `hopper` scene).
+    #[serde(default, with = "plain_some", skip_serializing_if = "Option::is_none")]
+    pub gate: Option<String>,
+    /// Particles (and pour regions) may start outside the walls or with no
+    /// wall below them: a scene that means it says so (a projectile shot at
+    /// a target, a cloud in free fall). Left out, the load refuses such a
+    /// start (docs/SCENES.md, "Start checks").
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub outside_walls_allowed: bool,
     /// The lab slot hopper: expands into walls, a gate, a sink and a fill.
     #[serde(default)]
     pub hopper: Option<HopperSpec>,
@@ -142,10 +154,37 @@ pub struct Output {
     /// interval); none when left out, and the force pass then records nothing.
     #[serde(default)]
     pub wall_loads: Option<WallLoadOutput>,
+    /// Coarse-grained fields (solid fraction, velocity, stress) on a grid,
+    /// written as ParaView image data (`fields/`; `dem-validate run --fields`
+    /// overrides the interval); none when left out, and the force pass then
+    /// records no contact forces.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fields: Option<FieldOutput>,
+}
+
+/// What `output.fields` asks for: fields every `interval` s on a grid of
+/// `cell` m, each the particles' quantities smoothed by a Gaussian of
+/// standard deviation `width` m (cut off at 3 widths), as MercuryDPM's
+/// coarse graining does (docs/OUTPUT.md, "Coarse-grained fields").
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FieldOutput {
+    pub interval: f64,
+    /// The grid's spacing, m; left out, the width.
+    #[serde(default)]
+    pub cell: Option<f64>,
+    /// The kernel's width, m; left out, the mean particle diameter.
+    #[serde(default)]
+    pub width: Option<f64>,
+    /// The box the grid covers; left out, the finite walls and every
+    /// particle's start (give it where particles spread beyond both: a heap
+    /// on an infinite floor).
+    #[serde(default)]
+    pub region: Option<Region>,
 }
 
 /// What `output.wall_loads` asks for.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct WallLoadOutput {
     /// Interval of the samples, s.
@@ -154,6 +193,34 @@ pub struct WallLoadOutput {
     /// contact at each sample).
     #[serde(default)]
     pub elements: bool,
+    /// Each sample is the mean load over this much simulated time before it,
+    /// s (the trapezoid rule over the force evaluations, the impulse the
+    /// walls took divided by the time): a settled bed's loads then add up to
+    /// its weight although each step's ring (docs/OUTPUT.md). Left out, one
+    /// contact time of the stiffest pair; `Some(0.0)`: the load at the
+    /// sample's step alone.
+    #[serde(default)]
+    pub average: Option<f64>,
+    /// The pressure on one wall by height (Janssen's profile):
+    /// `wall_pressure.csv`.
+    #[serde(default)]
+    pub pressure: Option<PressureBands>,
+}
+
+/// `output.wall_loads.pressure`: a wall's contacts binned by the height (against
+/// gravity) of the particle's centre into `bands` bands of equal height
+/// over the wall's extent.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PressureBands {
+    /// The wall's name in `walls`.
+    pub wall: String,
+    #[serde(default = "default_bands")]
+    pub bands: usize,
+}
+
+fn default_bands() -> usize {
+    20
 }
 
 fn default_interval() -> f64 {
@@ -167,6 +234,7 @@ impl Default for Output {
             trace_interval: None,
             vtk: None,
             wall_loads: None,
+            fields: None,
         }
     }
 }

@@ -127,6 +127,8 @@ impl Setup {
             walls: self.walls.clone(),
             sinks: self.sinks.clone(),
             hopper: None,
+            gate: None,
+            outside_walls_allowed: false,
             limits: Limits::default(),
             end_when_still: None,
         };

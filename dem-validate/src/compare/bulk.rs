@@ -21,7 +21,7 @@ pub(super) fn run_figures(seed: u64, log: &RunLog, model: &Model) -> RunFigures 
         status: log.stopped.clone().unwrap_or_else(|| "finished".into()),
         fill_mass_kg: fill,
         discharged_count: log.discharges.len(),
-        flow: figures(&log.discharges, fill, model.gate_open_time.unwrap_or(0.0)),
+        flow: figures(&log.discharges, fill, model.gate_open_time().unwrap_or(0.0)),
         wall_time_s: log.wall_time_s,
     }
 }

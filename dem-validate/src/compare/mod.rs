@@ -292,7 +292,7 @@ pub fn compare(args: CompareArgs) -> Result<(), Failure> {
     let small = n <= SMALL_SCENE;
     let has_sink = !model.sinks.is_empty();
     let gate_step = model
-        .gate_open_time
+        .gate_open_time()
         .map(|t| (t / dt).round() as u64)
         .filter(|s| *s <= total);
     let every = ((model.output.interval / dt).round() as u64).max(1);

@@ -76,7 +76,7 @@ pub fn measure(s: &Setting, plan: &Plan, gpu: Option<&Gpu>) -> Result<(f64, f64)
     let (scene, file) = scene(s, plan)?;
     let model = Model::from_scene(&scene, file)?;
     let mass = model.total_mass();
-    let gate = model.gate_open_time.unwrap_or(0.0);
+    let gate = model.gate_open_time().unwrap_or(0.0);
     let total = (model.end_time / s.dt).round() as u64;
     let mut backend: Box<dyn Backend> = match s.engine {
         Engine::Gpu => {

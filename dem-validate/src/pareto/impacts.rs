@@ -114,6 +114,8 @@ fn scene(dt: f64, on_wall: bool) -> Result<(Scene, Impact, f64, f64), Failure> {
         walls,
         sinks: vec![],
         hopper: None,
+        gate: None,
+        outside_walls_allowed: false,
         limits: Limits::default(),
         integrator: Default::default(),
         end_when_still: None,

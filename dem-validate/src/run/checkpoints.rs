@@ -30,6 +30,9 @@ pub struct Settings {
     pub vtk: Option<f64>,
     /// The wall loads written (`--wall-loads` or the scene's `output.wall_loads`).
     pub wall_loads: Option<WallLoadOutput>,
+    /// The coarse-grained fields written (`--fields` or the scene's `output.fields`).
+    #[serde(default)]
+    pub fields: Option<dem_core::scene::FieldOutput>,
 }
 
 impl Settings {
@@ -59,6 +62,9 @@ pub struct Progress {
     pub stage_seconds: StageTimes,
     /// The VTK frames written and their tags (`--vtk`).
     pub vtk: Option<VtkProgress>,
+    /// Whether the run has warned of discharges before the gate opened.
+    #[serde(default)]
+    pub warned_early: bool,
 }
 
 /// What a scene is and where it was read: kept in each checkpoint.

@@ -5,9 +5,11 @@
 //! resumed run cuts each file back to its length at the checkpoint and
 //! appends from there: no gap, no row twice.
 
+use super::classes::{ClassFile, Classes};
+use super::loads::{LoadFiles, LoadLengths};
 use crate::rows;
 use dem_core::scene::WallLoadOutput;
-use dem_core::wall_loads::WallLoads;
+use dem_core::Model;
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -114,8 +116,6 @@ pub fn writing(path: &Path) -> PathBuf {
 pub const CURVE: &str = "discharge.csv";
 pub const EVENTS: &str = "discharge_events.csv";
 pub const TRACE: &str = "trace.csv";
-pub const WALL_LOADS: &str = "wall_loads.csv";
-pub const ELEMENT_LOADS: &str = "element_loads.csv";
 
 /// A row of `discharge.csv`: the discharge curve at each output time.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -173,121 +173,6 @@ pub struct TraceRow {
     pub qz: f64,
 }
 
-/// A row of `wall_loads.csv`: what one wall takes from the particles at one
-/// sample time (dem_core::wall_loads: the force on the wall, and the torque
-/// on it about the world origin).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct WallLoadRow {
-    #[serde(serialize_with = "rows::fixed6")]
-    pub time_s: f64,
-    pub wall: String,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fx_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fy_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fz_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub tx_n_m: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub ty_n_m: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub tz_n_m: f64,
-    pub contacts: u32,
-}
-
-/// A row of `element_loads.csv`: one wall element in contact at one sample
-/// time (`element`: its index in the wall, from 0, in the scene's order).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct ElementLoadRow {
-    #[serde(serialize_with = "rows::fixed6")]
-    pub time_s: f64,
-    pub wall: String,
-    pub element: u32,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fx_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fy_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub fz_n: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub tx_n_m: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub ty_n_m: f64,
-    #[serde(serialize_with = "rows::sci9")]
-    pub tz_n_m: f64,
-    pub contacts: u32,
-}
-
-/// The wall-load files: one row per wall, and per touched element on request.
-pub struct LoadFiles {
-    pub walls: Appender,
-    pub elements: Option<Appender>,
-    /// Whether the run has said that some contacts were not recorded.
-    pub warned: bool,
-}
-
-impl LoadFiles {
-    /// The rows of one sample at `time` of `loads`, the walls named from `model`.
-    pub fn append(
-        &mut self,
-        time: f64,
-        loads: &WallLoads,
-        model: &dem_core::Model,
-    ) -> Result<(), (PathBuf, std::io::Error)> {
-        if loads.missed > 0 && !self.warned {
-            self.warned = true;
-            eprintln!(
-                "warning: at t = {time} s the backend could not record {} wall contacts (more \
-                 than it keeps per particle); wall_loads.csv lacks their loads: run it with \
-                 --backend cpu for complete loads",
-                loads.missed
-            );
-        }
-        let name = |w: u32| model.walls[w as usize].name.clone();
-        let rows: Vec<WallLoadRow> = loads
-            .walls
-            .iter()
-            .enumerate()
-            .map(|(w, l)| WallLoadRow {
-                time_s: time,
-                wall: name(w as u32),
-                fx_n: l.force[0],
-                fy_n: l.force[1],
-                fz_n: l.force[2],
-                tx_n_m: l.torque[0],
-                ty_n_m: l.torque[1],
-                tz_n_m: l.torque[2],
-                contacts: l.contacts,
-            })
-            .collect();
-        self.walls
-            .append_rows(&rows)
-            .map_err(|e| (self.walls.path().to_owned(), e))?;
-        if let Some(file) = &mut self.elements {
-            let rows: Vec<ElementLoadRow> = loads
-                .elements
-                .iter()
-                .map(|e| ElementLoadRow {
-                    time_s: time,
-                    wall: name(e.wall),
-                    element: e.element,
-                    fx_n: e.load.force[0],
-                    fy_n: e.load.force[1],
-                    fz_n: e.load.force[2],
-                    tx_n_m: e.load.torque[0],
-                    ty_n_m: e.load.torque[1],
-                    tz_n_m: e.load.torque[2],
-                    contacts: e.load.contacts,
-                })
-                .collect();
-            file.append_rows(&rows)
-                .map_err(|e| (file.path().to_owned(), e))?;
-        }
-        Ok(())
-    }
-}
-
 /// The run's growing files.
 pub struct Outputs {
     pub curve: Appender,
@@ -295,14 +180,24 @@ pub struct Outputs {
     pub trace: Option<Appender>,
     /// Discharges already in the events file.
     pub events_written: usize,
-    /// The ParaView frames (`--vtk`), and the steps between them.
-    pub vtk: Option<(super::vtk::Vtk, u64)>,
+    /// The ParaView frames (`--vtk`).
+    pub vtk: Option<super::vtk::Vtk>,
     /// The wall loads (`--wall-loads`).
     pub loads: Option<LoadFiles>,
+    /// The discharge by size class (a scene of several shapes).
+    pub classes: Option<ClassFile>,
+    /// The coarse-grained fields (`--fields`).
+    pub fields: Option<super::fields::FieldFiles>,
 }
 
 impl Outputs {
-    pub fn create(out: &Path, trace: bool, loads: Option<WallLoadOutput>) -> std::io::Result<Self> {
+    pub fn create(
+        out: &Path,
+        trace: bool,
+        loads: Option<&WallLoadOutput>,
+        classes: Option<Classes>,
+        model: &Model,
+    ) -> std::io::Result<Self> {
         Ok(Outputs {
             curve: Appender::create::<CurveRow>(out.join(CURVE))?,
             events: Appender::create::<EventRow>(out.join(EVENTS))?,
@@ -314,22 +209,25 @@ impl Outputs {
             events_written: 0,
             vtk: None,
             loads: match loads {
-                Some(l) => Some(LoadFiles {
-                    walls: Appender::create::<WallLoadRow>(out.join(WALL_LOADS))?,
-                    elements: if l.elements {
-                        Some(Appender::create::<ElementLoadRow>(out.join(ELEMENT_LOADS))?)
-                    } else {
-                        None
-                    },
-                    warned: false,
-                }),
+                Some(l) => Some(LoadFiles::create(out, l, model)?),
                 None => None,
             },
+            classes: match classes {
+                Some(c) => Some(ClassFile::create(out, c)?),
+                None => None,
+            },
+            fields: None,
         })
     }
 
     /// The files as a checkpoint left them.
-    pub fn reopen(out: &Path, lengths: &Lengths) -> Result<Self, String> {
+    pub fn reopen(
+        out: &Path,
+        lengths: &Lengths,
+        loads: Option<&WallLoadOutput>,
+        classes: Option<Classes>,
+        model: &Model,
+    ) -> Result<Self, String> {
         Ok(Outputs {
             curve: Appender::reopen(out.join(CURVE), lengths.curve)?,
             events: Appender::reopen(out.join(EVENTS), lengths.events)?,
@@ -339,17 +237,15 @@ impl Outputs {
             },
             events_written: lengths.events_written,
             vtk: None,
-            loads: match lengths.wall_loads {
-                Some(len) => Some(LoadFiles {
-                    walls: Appender::reopen(out.join(WALL_LOADS), len)?,
-                    elements: match lengths.element_loads {
-                        Some(len) => Some(Appender::reopen(out.join(ELEMENT_LOADS), len)?),
-                        None => None,
-                    },
-                    warned: false,
-                }),
-                None => None,
+            loads: match (&lengths.wall_loads, loads) {
+                (Some(at), Some(asked)) => Some(LoadFiles::reopen(out, at, asked, model)?),
+                _ => None,
             },
+            classes: match (&lengths.classes, classes) {
+                (Some((len, at)), Some(c)) => Some(ClassFile::reopen(out, *len, c, at.clone())?),
+                _ => None,
+            },
+            fields: None,
         })
     }
 
@@ -359,24 +255,30 @@ impl Outputs {
             events: self.events.len(),
             trace: self.trace.as_ref().map(Appender::len),
             events_written: self.events_written,
-            wall_loads: self.loads.as_ref().map(|l| l.walls.len()),
-            element_loads: self
-                .loads
+            wall_loads: self.loads.as_ref().map(LoadFiles::lengths),
+            classes: self
+                .classes
                 .as_ref()
-                .and_then(|l| l.elements.as_ref().map(Appender::len)),
+                .map(|c| (c.file.len(), c.at_last_row.clone())),
+            fields: self.fields.as_ref().map(|f| f.progress()),
         }
     }
 }
 
 /// How far each file had got at a checkpoint.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Lengths {
     pub curve: u64,
     pub events: u64,
     pub trace: Option<u64>,
     pub events_written: usize,
-    pub wall_loads: Option<u64>,
-    pub element_loads: Option<u64>,
+    #[serde(default)]
+    pub wall_loads: Option<LoadLengths>,
+    /// The class file's length and each class's mass at its last row.
+    #[serde(default)]
+    pub classes: Option<(u64, Vec<f64>)>,
+    #[serde(default)]
+    pub fields: Option<super::fields::FieldProgress>,
 }
 
 #[cfg(test)]

@@ -19,6 +19,9 @@ pub struct RunSummary<'a> {
     pub particles_poured: Option<usize>,
     pub particles_left: usize,
     pub fill_mass_kg: f64,
+    /// The mass in the scene at the end: the fill, less what was discharged
+    /// and what a pour had still to bring in (the weight wall loads carry).
+    pub mass_in_scene_kg: f64,
     pub discharged_count: usize,
     pub discharged_mass_kg: f64,
     pub gate_open_time_s: Option<f64>,
@@ -28,7 +31,8 @@ pub struct RunSummary<'a> {
     pub time_step_s: f64,
     /// Why this step: chosen or given, its steps per contact, the stability limit.
     pub time_step_reason: Option<String>,
-    /// What the scene's load found worth a warning (a borderline time step).
+    /// What the scene's load found worth a warning (a borderline time step),
+    /// and the run (discharges before the gate, a pour that fell behind).
     pub warnings: &'a [String],
     /// Guards that tripped in a run told to go on (`limits.on_breach: Warn`), once per kind.
     pub run_warnings: Vec<dem_core::error::RunWarning>,
@@ -71,6 +75,11 @@ pub fn print_summary(s: &RunSummary) {
     if let Some(n) = s.particles_poured {
         println!("poured in        {n} particles");
     }
+    println!(
+        "in the scene     {:.4e} kg at the end (weight {:.4e} N at 9.81 m/s^2)",
+        s.mass_in_scene_kg,
+        9.81 * s.mass_in_scene_kg
+    );
     if let Some(ke) = s.kinetic_energy_at_gate_j {
         println!(
             "gate             opened at {:.3} s, kinetic energy then {:.3e} J",
@@ -97,9 +106,14 @@ pub fn print_summary(s: &RunSummary) {
     }
     let t = |v: Option<f64>| v.map_or("-".into(), |t| format!("{t:.3} s"));
     println!(
-        "t50 / t90        {} / {} after the gate",
+        "t50 / t90        {} / {} {}",
         t(s.flow.t50_s),
-        t(s.flow.t90_s)
+        t(s.flow.t90_s),
+        if s.gate_open_time_s.is_some() {
+            "after the gate"
+        } else {
+            "from the start"
+        }
     );
     println!(
         "residual         {:.1} % of the fill mass",

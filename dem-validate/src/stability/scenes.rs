@@ -152,6 +152,8 @@ pub fn scene(
         walls,
         sinks: vec![],
         hopper: None,
+        gate: None,
+        outside_walls_allowed: false,
         limits: Limits::default(),
         end_when_still: None,
     }

@@ -205,6 +205,7 @@ pub fn flat_box(b: &FlatBox) -> Scene {
             trace_interval: Some(b.settle),
             vtk: None,
             wall_loads: None,
+            fields: None,
         },
         materials: vec![sphere_material()],
         contact: ContactModel {
@@ -254,6 +255,8 @@ pub fn flat_box(b: &FlatBox) -> Scene {
             normal: [0.0, 0.0, 1.0],
         }],
         hopper: None,
+        gate: None,
+        outside_walls_allowed: false,
         limits: Limits::default(),
         end_when_still: Some(Default::default()),
     }
@@ -1395,6 +1398,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
             p.silo.map_or(2000, |s| s.0)
         ),
         &all,
+        None,
     )
     .map_err(|e| Failure::Stopped(format!("{}: chart not written: {e}", path.display())))?;
     let _ = writeln!(

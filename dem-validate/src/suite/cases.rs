@@ -73,16 +73,18 @@ impl Finished {
         let rows: Vec<TraceRow> = read_rows(&self.dir.join("trace.csv"))?;
         let mut out: Vec<Snapshot> = Vec::new();
         for r in rows {
-            let p = [r.x, r.y, r.z];
+            let (p, v) = ([r.x, r.y, r.z], [r.vx, r.vy, r.vz]);
             match out.last_mut() {
                 Some(s) if s.time == r.time_s => {
                     s.ids.push(r.id);
                     s.positions.push(p);
+                    s.velocities.push(v);
                 }
                 _ => out.push(Snapshot {
                     time: r.time_s,
                     ids: vec![r.id],
                     positions: vec![p],
+                    velocities: vec![v],
                 }),
             }
         }
@@ -90,11 +92,12 @@ impl Finished {
     }
 }
 
-/// Every particle's position at one time.
+/// Every particle's position and velocity at one time.
 pub struct Snapshot {
     pub time: f64,
     pub ids: Vec<u32>,
     pub positions: Vec<[f64; 3]>,
+    pub velocities: Vec<[f64; 3]>,
 }
 
 /// A case's file as typed rows; a damaged one says how to get it again.
@@ -243,6 +246,7 @@ fn run_one(dir: &Path) -> Result<(), Failure> {
         checkpoint_every: None,
         vtk: None,
         wall_loads: None,
+        fields: None,
         resume: None,
         quiet: true,
         log_every: None,

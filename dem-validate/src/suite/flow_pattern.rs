@@ -106,6 +106,8 @@ pub struct Pattern {
     pub stagnant_fraction: f64,
     /// Each particle's layer (for pictures).
     pub layer_of: HashMap<u32, usize>,
+    /// The coarse-grained wall-to-axis velocity ratio (`wall_axis_ratio`).
+    pub wall_axis_ratio: Option<f64>,
 }
 
 /// Each particle's initial layer (0 at the bottom to `LAYERS - 1`), entry
@@ -205,7 +207,70 @@ pub fn pattern(
         class,
         stagnant_fraction: stagnant as f64 / n.max(1) as f64,
         layer_of,
+        wall_axis_ratio: None,
     }
+}
+
+/// Where the wall-to-axis velocity ratio is read: this many diameters above
+/// the top of the sloping floors (the transition), and this many from a wall.
+pub const RATIO_HEIGHT_D: f64 = 4.0;
+pub const RATIO_WALL_D: f64 = 1.5;
+/// Ketterhagen et al. (Powder Technol. 194, 2009) call a hopper's flow mass
+/// flow where the wall-to-centre velocity ratio (their mass flow index)
+/// exceeds this.
+pub const MASS_FLOW_INDEX: f64 = 0.3;
+
+/// The wall-to-axis velocity ratio: the coarse-grained downward velocity
+/// (Gaussian kernel of one diameter, run/fields/grain.rs) `RATIO_WALL_D`
+/// diameters from either side wall over that on the axis, `RATIO_HEIGHT_D`
+/// diameters above the transition, at the middle and quarters of the depth,
+/// the means over the frames between 20 and 60 % of the discharge (the
+/// steady part). Each particle counts with equal mass (one shape per hopper
+/// case). `None` without such frames or without flow on the axis.
+pub fn wall_axis_ratio(
+    outline: &Outline,
+    frames: &[Snapshot],
+    discharges: &[Discharge],
+    fill_count: usize,
+    diameter: f64,
+) -> Option<f64> {
+    use crate::run::fields::grain::{velocity_at, Body, Kernel};
+    use nalgebra::Vector3;
+    let kernel = Kernel::new(diameter);
+    let z = outline.outlet_height + outline.floor_rise + RATIO_HEIGHT_D * diameter;
+    let half = outline.half_width_at(z);
+    let inset = RATIO_WALL_D * diameter;
+    let depths = [0.25, 0.5, 0.75].map(|f| f * outline.depth);
+    let at = |x: f64| depths.map(|y| Vector3::new(x, y, z));
+    let walls: Vec<Vector3<f64>> = at(outline.axis() - half + inset)
+        .into_iter()
+        .chain(at(outline.axis() + half - inset))
+        .collect();
+    let axis = at(outline.axis()).to_vec();
+    let (mut wall_sum, mut axis_sum, mut frames_used) = (0.0, 0.0, 0);
+    for f in frames {
+        let gone = discharges.iter().filter(|d| d.time <= f.time).count() as f64;
+        let share = gone / fill_count.max(1) as f64;
+        if !(0.2..=0.6).contains(&share) {
+            continue;
+        }
+        let bodies: Vec<Body> = (0..f.ids.len())
+            .map(|k| Body {
+                position: Vector3::from(f.positions[k]),
+                velocity: Vector3::from(f.velocities[k]),
+                mass: 1.0,
+                volume: 0.0,
+            })
+            .collect();
+        let down = |points: &[Vector3<f64>]| -> f64 {
+            let v = velocity_at(&kernel, &bodies, points);
+            v.iter().map(|v| v.map_or(0.0, |v| -v.z)).sum::<f64>() / points.len() as f64
+        };
+        wall_sum += down(&walls);
+        axis_sum += down(&axis);
+        frames_used += 1;
+    }
+    (frames_used > 0 && axis_sum > 0.0).then(|| wall_sum / axis_sum)
 }
 
 #[derive(Clone, Debug, Default)]
@@ -356,11 +421,13 @@ mod tests {
             time: 0.6,
             ids: Vec::new(),
             positions: Vec::new(),
+            velocities: Vec::new(),
         };
         for k in 0..n {
             s.ids.push(k as u32);
             let x = 0.005 + 0.13 * ((k % 10) as f64 / 9.0);
             s.positions.push([x, 0.025, 0.34 + 0.01 * (k / 10) as f64]);
+            s.velocities.push([0.0; 3]);
         }
         s
     }
@@ -428,5 +495,61 @@ mod layer_tests {
         let layers = initial_layers(&positions);
         assert_eq!(layers, vec![5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0]);
         assert!(initial_layers(&[]).is_empty());
+    }
+}
+
+#[cfg(test)]
+mod ratio_tests {
+    use super::*;
+
+    /// A bed moving down as a plug has a ratio of 1; one whose particles
+    /// near the walls stand has a ratio near 0.
+    #[test]
+    fn a_plug_is_one_and_standing_sides_are_near_zero() {
+        let o = Outline {
+            width: 0.14,
+            depth: 0.05,
+            outlet_width: 0.04,
+            outlet_height: 0.3,
+            floor_rise: 0.0289,
+        };
+        let d = 0.006;
+        let frame = |side_speed: f64| {
+            let mut s = Snapshot {
+                time: 1.0,
+                ids: Vec::new(),
+                positions: Vec::new(),
+                velocities: Vec::new(),
+            };
+            let mut id = 0;
+            for i in 0..23 {
+                for j in 0..8 {
+                    for k in 0..20 {
+                        let x = 0.003 + i as f64 * d;
+                        let p = [x, 0.003 + j as f64 * d, 0.33 + k as f64 * d];
+                        let xi = (x - o.axis()).abs() / (0.5 * o.width);
+                        let v = if xi > 0.6 { side_speed } else { -0.1 };
+                        s.ids.push(id);
+                        s.positions.push(p);
+                        s.velocities.push([0.0, 0.0, v]);
+                        id += 1;
+                    }
+                }
+            }
+            s
+        };
+        let gone: Vec<Discharge> = (0..40)
+            .map(|k| Discharge {
+                time: 0.9,
+                id: 10_000 + k,
+                mass: 1.0,
+            })
+            .collect();
+        let plug = wall_axis_ratio(&o, &[frame(-0.1)], &gone, 100, d).unwrap();
+        assert!((plug - 1.0).abs() < 1e-9, "{plug}");
+        let funnel = wall_axis_ratio(&o, &[frame(0.0)], &gone, 100, d).unwrap();
+        assert!(funnel < 0.05, "{funnel}");
+        // No frame in the steady part: no ratio.
+        assert!(wall_axis_ratio(&o, &[frame(-0.1)], &gone[..5], 100, d).is_none());
     }
 }

@@ -292,15 +292,14 @@ fn load_packing(run: &Finished) -> Result<(Packing, Frames), Failure> {
     let radius = (3.0 * mass / (4.0 * std::f64::consts::PI * density)).cbrt();
     let diameter = 2.0 * radius;
     let at_gate = snaps.iter().find(|s| s.time >= gate - 1e-9);
+    let outline = flow_pattern::Outline::of(h);
     let pattern = match (at_gate, snaps.last()) {
-        (Some(g), Some(e)) => Some(flow_pattern::pattern(
-            &flow_pattern::Outline::of(h),
-            g,
-            e,
-            &events,
-            gate,
-            diameter,
-        )),
+        (Some(g), Some(e)) => {
+            let mut p = flow_pattern::pattern(&outline, g, e, &events, gate, diameter);
+            p.wall_axis_ratio =
+                flow_pattern::wall_axis_ratio(&outline, &snaps, &events, count, diameter);
+            Some(p)
+        }
         _ => None,
     };
     let flow = |k: &str| run.number(&["flow", k]);
@@ -814,14 +813,22 @@ fn flow_pattern_section(
          Intermittency: the discharge counted in {} s windows over the steady part (the 20th to the 80th percentile of the discharges), \
          its coefficient of variation (CV) beside that of a Poisson stream of the same mean \
          rate, and stoppages: pauses between discharges longer than {} s before 90 % of the \
-         discharge (arches that form and break).\n",
+         discharge (arches that form and break). v_wall / v_axis: the coarse-grained downward \
+         velocity (a Gaussian kernel one diameter wide, as `run --fields` computes it) {} \
+         diameters from the side walls over that on the axis, {} diameters above the top of the \
+         sloping floors, over the trace frames between 20 and 60 % discharged (Ketterhagen et \
+         al. 2009 call a hopper mass flow above {}; reported beside the layer criterion, which \
+         decides).\n",
         flow_pattern::LAYERS,
         flow_pattern::WINDOW,
-        flow_pattern::STOPPAGE
+        flow_pattern::STOPPAGE,
+        flow_pattern::RATIO_WALL_D,
+        flow_pattern::RATIO_HEIGHT_D,
+        flow_pattern::MASS_FLOW_INDEX
     );
     let _ = writeln!(
         s,
-        "| case | pattern (packings) | layer medians, bottom to top (packing 1), s | axis / wall medians per layer (packing 1), s | bottom-layer wall / top-layer axis (packing 1), s | stagnant, % | CV (Poisson) | stoppages (longest pause, s) |\n|---|---|---|---|---|---|---|---|"
+        "| case | pattern (packings) | layer medians, bottom to top (packing 1), s | axis / wall medians per layer (packing 1), s | bottom-layer wall / top-layer axis (packing 1), s | stagnant, % | v_wall / v_axis | CV (Poisson) | stoppages (longest pause, s) |\n|---|---|---|---|---|---|---|---|---|"
     );
     let show = |t: Option<f64>| t.map_or("stays".to_string(), |t| format!("{t:.2}"));
     for c in all {
@@ -840,7 +847,7 @@ fn flow_pattern_section(
             c.packings.iter().map(|p| &p.intermittency).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} / {} | {} | {} ({}) | {} ({:.3}) |",
+            "| {} | {} | {} | {} | {} / {} | {} | {} | {} ({}) | {} ({:.3}) |",
             c.config.label(),
             if funnel * 2 > pats.len() {
                 format!("funnel ({funnel} of {})", pats.len())
@@ -867,6 +874,13 @@ fn flow_pattern_section(
                     .map(|p| 100.0 * p.stagnant_fraction)
                     .collect::<Vec<_>>(),
                 1
+            ),
+            fmt_opt(
+                &pats
+                    .iter()
+                    .filter_map(|p| p.wall_axis_ratio)
+                    .collect::<Vec<_>>(),
+                2
             ),
             fmt_opt(&im.iter().map(|i| i.cv).collect::<Vec<_>>(), 2),
             fmt_opt(&im.iter().map(|i| i.poisson_cv).collect::<Vec<_>>(), 2),

@@ -98,6 +98,8 @@ impl Bed {
             walls: self.walls.clone(),
             sinks: vec![],
             hopper: None,
+            gate: None,
+            outside_walls_allowed: false,
             limits: Limits::default(),
             end_when_still: None,
         };

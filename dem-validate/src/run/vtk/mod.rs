@@ -11,7 +11,7 @@
 
 mod particles;
 mod walls;
-mod xml;
+pub(super) mod xml;
 
 use super::outputs::write_whole;
 use crate::suite::flow_pattern::initial_layers;
@@ -35,10 +35,11 @@ pub struct ParticleTable {
 }
 
 impl ParticleTable {
+    /// Every particle the run will have: those there at the start and those
+    /// a `Pour` brings in later.
     fn of(model: &Model) -> ParticleTable {
         let n = model
-            .particles
-            .iter()
+            .all_particles()
             .map(|p| p.id as usize + 1)
             .max()
             .unwrap_or(0);
@@ -47,7 +48,7 @@ impl ParticleTable {
             material: vec![0; n],
             radius: vec![0.0; n],
         };
-        for p in &model.particles {
+        for p in model.all_particles() {
             let i = p.id as usize;
             t.shape[i] = p.shape;
             t.material[i] = p.material as u32;

@@ -53,7 +53,7 @@ impl Extent {
             lo = lo.inf(&p.add_scalar(-r));
             hi = hi.sup(&p.add_scalar(r));
         };
-        for p in &model.particles {
+        for p in model.all_particles() {
             take(p.position, p.radius);
         }
         for w in &model.walls {

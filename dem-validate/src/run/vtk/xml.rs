@@ -81,8 +81,14 @@ pub fn time_value(time: f64) -> String {
 
 /// The whole file: the XML `body` of a `kind` dataset, then the appended block.
 pub fn file(kind: &str, body: &str, appended: &Appended) -> Vec<u8> {
+    file_with(kind, "", body, appended)
+}
+
+/// [`file`] with `attributes` on the dataset's tag (an ImageData's extent).
+pub fn file_with(kind: &str, attributes: &str, body: &str, appended: &Appended) -> Vec<u8> {
+    let space = if attributes.is_empty() { "" } else { " " };
     let mut out = format!(
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<{kind}>\n{body}</{kind}>\n<AppendedData encoding=\"raw\">\n_"
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<{kind}{space}{attributes}>\n{body}</{kind}>\n<AppendedData encoding=\"raw\">\n_"
     )
     .into_bytes();
     out.reserve(appended.data.len() + 32);

@@ -13,7 +13,11 @@
 //! That is the angular momentum balance of the contact; it needs no contact
 //! point. The torque about another point p is T_o - p × F_wall.
 
+pub mod bands;
+
 use crate::model::ModelWall;
+use crate::physics::geometry::WallElement;
+pub use bands::{BandLoad, Bands};
 
 /// One wall contact of a particle at the last force evaluation: the element
 /// (an index into all walls' elements, in model order), and the contact's
@@ -45,7 +49,7 @@ pub struct ElementLoad {
 }
 
 /// The walls' loads at the last force evaluation (`State::wall_loads`).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct WallLoads {
     /// One per wall of the model, in its order (a removed gate takes none).
     pub walls: Vec<Load>,
@@ -56,6 +60,9 @@ pub struct WallLoads {
     /// Wall contacts the backend found but could not record (the GPU keeps
     /// at most 8 per particle); 0 on the CPU. Their loads are missing.
     pub missed: u32,
+    /// The banded wall's load by height (`Model::wall_bands`), bottom up;
+    /// empty without bands.
+    pub bands: Vec<BandLoad>,
 }
 
 impl Load {
@@ -74,11 +81,12 @@ impl Load {
     }
 }
 
-/// Sums the particles' wall hits into loads. `particles` yields, in
-/// particle-id order, each particle's centre (m) and its hits in the order
-/// its force pass added them.
+/// Sums the particles' wall hits into loads, and into `bands` where the
+/// model has them. `particles` yields, in particle-id order, each
+/// particle's centre (m) and its hits in the order its force pass added them.
 pub fn sum<'a>(
     walls: &[ModelWall],
+    bands: Option<&Bands>,
     particles: impl Iterator<Item = ([f64; 3], &'a [WallHit])>,
 ) -> WallLoads {
     // The wall of each element, and the element's index within it.
@@ -91,12 +99,22 @@ pub fn sum<'a>(
         walls: vec![Load::default(); walls.len()],
         elements: Vec::new(),
         missed: 0,
+        bands: bands.map_or(Vec::new(), |b| vec![BandLoad::default(); b.areas.len()]),
     };
     let mut by_element: Vec<Option<Load>> = Vec::new();
     for (at, hits) in particles {
         for hit in hits {
-            let (w, _) = owner[hit.element as usize];
+            let (w, e) = owner[hit.element as usize];
             loads.walls[w as usize].add(at, hit);
+            if let Some(b) = bands.filter(|b| b.wall == w as usize) {
+                add_to_band(
+                    b,
+                    &mut loads.bands,
+                    &walls[w as usize].elements[e as usize],
+                    at,
+                    hit,
+                );
+            }
             let e = hit.element as usize;
             if by_element.len() <= e {
                 by_element.resize(e + 1, None);
@@ -117,6 +135,24 @@ pub fn sum<'a>(
         })
         .collect();
     loads
+}
+
+/// One hit into its band, by the height of the particle's centre `at`.
+fn add_to_band(b: &Bands, out: &mut [BandLoad], e: &WallElement<f64>, at: [f64; 3], hit: &WallHit) {
+    let up = nalgebra::Vector3::from(b.up);
+    let Some(k) = b.band_of(nalgebra::Vector3::from(at).dot(&up)) else {
+        return;
+    };
+    let n = match e {
+        WallElement::Plane { normal, .. } | WallElement::Polygon { normal, .. } => normal,
+    };
+    // The wall takes the reaction of the contact's force on the particle.
+    let f = -nalgebra::Vector3::from(hit.force);
+    let along = f.dot(n);
+    let band = &mut out[k];
+    band.normal += along.abs();
+    band.shear -= (f - n * along).dot(&up);
+    band.contacts += 1;
 }
 
 #[cfg(test)]
@@ -158,7 +194,7 @@ mod tests {
             torque: t.into(),
         };
         let hits = [hit(0), hit(2), hit(2)];
-        let loads = sum(&walls, [(x.into(), &hits[..])].into_iter());
+        let loads = sum(&walls, None, [(x.into(), &hits[..])].into_iter());
         let expect_t = c.cross(&-f);
         let close = |a: [f64; 3], b: Vector3<f64>| (Vector3::from(a) - b).norm() < 1e-15;
         assert!(close(loads.walls[0].force, -f));
