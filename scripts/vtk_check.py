@@ -13,6 +13,12 @@ components, ids unique, radius positive, unit orientations, layers in
 within their bounding radius; walls present, and a wall with `removed_at`
 (the gate) present before and absent after. Prints one line per check group
 and exits 1 on the first failure.
+
+With `--fields` output (OUTDIR/fields), every coarse-grained frame is read with
+vtkXMLImageDataReader: the arrays with their components, a solid fraction in
+[0, 1), and the density integrated over the grid (its sum times the cell
+volume) equal to the mass the particles of that time carry, within 1 % (the
+kernel's cut-off jump costs a few 1e-4, docs/OUTPUT.md).
 """
 import csv
 import json
@@ -149,7 +155,46 @@ def main(out):
             fail("%s: no wall at t = %g s" % (name, t))
     print("walls: %d entries, %d files, gate %s" % (
         len(walls), len({f for _, f in walls}), "present then gone" if gate_time is not None else "none"))
+    fields(out, summary, events)
     print("vtk_check: OK")
+
+
+FIELD_ARRAYS = {"solid_fraction": 1, "density": 1, "velocity": 3, "kinetic_stress": 9}
+
+
+def fields(out, summary, events):
+    folder = os.path.join(out, "fields")
+    if not os.path.isdir(folder):
+        return
+    entries = ET.parse(os.path.join(folder, "fields.pvd")).getroot().find("Collection")
+    frames = [(float(e.get("timestep")), e.get("file")) for e in entries]
+    fill = summary["fill_mass_kg"]
+    masses = []
+    for t, name in frames:
+        grid = read(vtk.vtkXMLImageDataReader, os.path.join(folder, name))
+        data = grid.GetPointData()
+        for a, comps in FIELD_ARRAYS.items():
+            arr = data.GetArray(a)
+            if arr is None or arr.GetNumberOfComponents() != comps:
+                fail("%s: array %s missing or not of %d components" % (name, a, comps))
+            if arr.GetNumberOfTuples() != grid.GetNumberOfPoints():
+                fail("%s: %s has %d tuples for %d points" % (name, a, arr.GetNumberOfTuples(), grid.GetNumberOfPoints()))
+        nu = vtk_to_numpy(data.GetArray("solid_fraction"))
+        if nu.min() < 0 or nu.max() >= 1:
+            fail("%s: solid fraction from %g to %g" % (name, nu.min(), nu.max()))
+        h = grid.GetSpacing()
+        mass = float(vtk_to_numpy(data.GetArray("density")).sum()) * h[0] * h[1] * h[2]
+        gone = sum(m for (te, _), m in zip(events, masses_of(out)) if te <= t + 1e-12)
+        want = fill - gone
+        if abs(mass - want) > 0.01 * want:
+            fail("%s: the density integrates to %g kg, the particles hold %g" % (name, mass, want))
+        masses.append(mass)
+    print("fields: %d frames, density integrates to the particles' mass (last %.4e kg)" % (len(frames), masses[-1]))
+
+
+def masses_of(out):
+    with open(os.path.join(out, "discharge_events.csv")) as f:
+        return [float(r["mass_kg"]) for r in csv.DictReader(f)]
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
 //! The ParaView output (`run --vtk`) read back by real clients: a small
-//! hopper of spheres and one of dodecahedra run with `--vtk`, then
+//! hopper of spheres and one of dodecahedra run with `--vtk` (the spheres with
+//! `--fields` too), then
 //! scripts/vtk_check.py reads every file with VTK's own readers and checks
 //! it against the run's discharge log and summary, and pvbatch opens the
 //! .pvd off-screen and renders the last frame to a PNG, whose size and
@@ -259,10 +260,14 @@ fn spheres_and_their_walls_read_back_with_vtk_and_render_in_paraview() {
     let out = run_scene(
         &dir,
         &hopper("Sphere(radius: 0.002)", 150),
-        &["--vtk", "0.01"],
+        &["--vtk", "0.01", "--fields", "0.02"],
     );
     let text = check(&out);
     assert!(text.contains("index: 11 frames"), "{text}");
+    assert!(
+        text.contains("fields: 6 frames, density integrates"),
+        "{text}"
+    );
     assert!(text.contains("gate present then gone"), "{text}");
     render(&out);
 }

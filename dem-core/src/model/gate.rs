@@ -57,10 +57,7 @@ pub(super) fn gate_of(
         let Some(time) = removed(i) else {
             return Err(SceneError::new(
                 format!("walls[{k}].removed_at"),
-                format!(
-                    "the gate '{name}' is never removed (removed_at is {:?})",
-                    walls[i].removed_at
-                ),
+                format!("the gate '{name}' is never removed (it has no removed_at after 0)"),
                 "give the time the gate opens, e.g. removed_at: Some(1.2)",
             ));
         };

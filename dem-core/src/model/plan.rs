@@ -211,7 +211,10 @@ fn shapes(model: &Model) -> Choice {
     };
     let (chosen, why) = match (spheres, polyhedra) {
         (_, 0) => (
-            format!("spheres only ({} sizes)", spheres),
+            match spheres {
+                1 => "spheres only (one size)".to_string(),
+                n => format!("spheres only ({n} sizes)"),
+            },
             "the sphere rule; no polyhedron code runs".to_string(),
         ),
         (0, p) => (

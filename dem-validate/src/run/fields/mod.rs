@@ -352,3 +352,102 @@ fn vti(grid: &Grid, width: f64, time: f64, f: &grain::Fields) -> Vec<u8> {
     );
     xml::file_with("ImageData", &attributes, &body, &a)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dem_core::Backend;
+    use dem_cpu::{CpuBackend, CpuOptions};
+
+    /// A bed at rest in a box whose side walls have no friction, on a floor
+    /// at z = 0: each particle's contacts carry its weight, so (multiplying
+    /// its balance by its height and summing) the contacts' virial, which is
+    /// the contact stress integrated over space (grain.rs), has
+    /// int sigma_zz dV = sum m_i g z_i exactly; and int rho dV is the mass.
+    /// Both force paths: the gather's recorded pairs (Cundall-Strack) and the
+    /// pair-once buffer (stick-slip, whose forces ring from step to step by a
+    /// few percent: the mean of two steps).
+    #[test]
+    fn a_settled_beds_stress_integrates_to_the_moment_of_its_weight() {
+        for (law, steps) in [
+            ("CundallStrack(stiffness_ratio: 0.8, damping_ratio: 0.5)", 1),
+            ("StickSlip", 2),
+        ] {
+            let text = format!(
+                r#"Scene(name: "box", gravity: (0, 0, -9.81), end_time: 1.0,
+                output: (interval: 0.01, fields: Some((interval: 0.1))),
+                materials: [Material(name: "m", density: 2500.0, restitution: 0.3, friction: 0.5,
+                    wall_friction: 0.0, stiffness: Normal(1e4))],
+                contact: (tangential: {law}),
+                particles: [Lattice(count: 150, shape: Sphere(radius: 0.003), material: "m",
+                    region: (min: (-0.02, -0.02, 0.0), max: (0.02, 0.02, 0.08)), seed: 1,
+                    random_speed: 0.02)],
+                walls: [
+                    (name: "floor", shape: Plane(point: (0, 0, 0), normal: (0, 0, 1))),
+                    (name: "w", shape: Plane(point: (-0.02, 0, 0), normal: (1, 0, 0))),
+                    (name: "e", shape: Plane(point: (0.02, 0, 0), normal: (-1, 0, 0))),
+                    (name: "s", shape: Plane(point: (0, -0.02, 0), normal: (0, 1, 0))),
+                    (name: "n", shape: Plane(point: (0, 0.02, 0), normal: (0, -1, 0))),
+                ],
+                end_when_still: None)"#
+            );
+            let model = Model::parse(&text, "box").unwrap();
+            let asked = model.output.fields.clone().unwrap();
+            let Ok(layout) = FieldLayout::of(&model, &asked) else {
+                panic!("the layout of the box")
+            };
+            let mut b = CpuBackend::<f64>::new(&model, CpuOptions::default()).unwrap();
+            b.step((0.8 / model.time_step) as u64).unwrap();
+            let (mut virial, mut moment, mut mass) = (0.0, 0.0, 0.0);
+            for _ in 0..steps {
+                b.step(1).unwrap();
+                let s = b.query(Fields {
+                    positions: true,
+                    velocities: true,
+                    contact_forces: true,
+                    ..Fields::NONE
+                });
+                assert!(s.contact_forces.recorded && !s.contact_forces.pairs.is_empty());
+                let at: Vec<Vector3<f64>> = s.positions.iter().map(|p| Vector3::from(*p)).collect();
+                let bodies: Vec<Body> = (0..s.ids.len())
+                    .map(|k| Body {
+                        position: at[k],
+                        velocity: Vector3::from(s.velocities[k]),
+                        mass: layout.mass[s.ids[k] as usize],
+                        volume: layout.volume[s.ids[k] as usize],
+                    })
+                    .collect();
+                let contacts = branches(&s, &at, &model);
+                let f = grain::coarse_grain(&layout.grid, &layout.kernel, &bodies, Some(&contacts));
+                let dv = layout.grid.cell.powi(3);
+                virial += f
+                    .contact_stress
+                    .unwrap()
+                    .iter()
+                    .map(|t| t[(2, 2)])
+                    .sum::<f64>()
+                    * dv;
+                moment += bodies
+                    .iter()
+                    .map(|b| b.mass * 9.81 * b.position.z)
+                    .sum::<f64>();
+                mass +=
+                    f.density.iter().sum::<f64>() * dv / bodies.iter().map(|b| b.mass).sum::<f64>();
+            }
+            let (virial, moment, mass) = (
+                virial / steps as f64,
+                moment / steps as f64,
+                mass / steps as f64,
+            );
+            eprintln!(
+                "{law}: virial / moment {:.5}, mass {mass:.5}",
+                virial / moment
+            );
+            assert!(
+                (virial / moment - 1.0).abs() < 0.01,
+                "{law}: {virial} against {moment}"
+            );
+            assert!((mass - 1.0).abs() < 0.01, "{law}: mass {mass}");
+        }
+    }
+}
