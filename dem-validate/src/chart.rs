@@ -1,6 +1,7 @@
 //! The discharge curve as an SVG chart (plotters, no system fonts needed).
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// The discharged fraction over time, one line per series, the gate's
@@ -52,9 +53,13 @@ pub fn discharge_chart(
         chart.draw_series(dashes).map_err(|e| e.to_string())?;
         chart
             .draw_series(std::iter::once(Text::new(
-                format!(" gate opens, {} s", dem_core::error::Secs(t)),
-                (t, 0.06),
-                ("sans-serif", 14).into_font().color(&grey),
+                // Left of the line, half way up: the curve is still at 0 there.
+                format!("gate opens, {} s", dem_core::error::Secs(t)),
+                (t - 0.008 * t_max, 0.5),
+                ("sans-serif", 14)
+                    .into_font()
+                    .color(&grey)
+                    .pos(Pos::new(HPos::Right, VPos::Center)),
             )))
             .map_err(|e| e.to_string())?;
     }
