@@ -31,7 +31,9 @@ pub const MAGIC: &[u8; 8] = b"DEMCKPT\n";
 /// 4: the GPU's positions in voxels and its walls' origins (issue 15).
 /// 5: the CPU record's positions as their two exact parts (a voxel's centre
 /// and offset in f32, whose f64 sum can lose an offset's low bits).
-pub const FORMAT_VERSION: u32 = 5;
+/// 6: the command's wall-load window, class file and field frames, its
+/// fields and wall-load settings (issue 26).
+pub const FORMAT_VERSION: u32 = 6;
 const HEADER: usize = 8 + 4 + 8 + 4;
 
 /// The newest checkpoint of a run folder, and the one before it.

@@ -51,18 +51,25 @@ pub(super) fn check_held(
         return Ok(());
     }
     let level = level_lines(&down);
-    for s in sources {
+    let r_max = particles
+        .iter()
+        .chain(poured.iter().copied())
+        .map(|p| p.radius)
+        .fold(0.0, f64::max);
+    let below = Below::new(walls, &down, r_max);
+    let all: Vec<&WallElement<f64>> = walls.iter().flatten().copied().collect();
+    for s in sources.iter().filter(|s| !s.place.starts_with("hopper.")) {
         let list: Box<dyn Iterator<Item = &ParticleInit>> = if s.poured {
             Box::new(poured[s.first..s.first + s.count].iter().copied())
         } else {
             Box::new(particles[s.first..s.first + s.count].iter())
         };
         for (k, p) in list.enumerate() {
-            let below = walls
-                .iter()
-                .flatten()
-                .any(|e| meets(e, &p.position, &down, p.radius));
-            if below || walls.iter().any(|w| surrounds(w, &p.position, &level)) {
+            let around = || {
+                walls.iter().any(|w| surrounds(w, &p.position, &level))
+                    || surrounds(&all, &p.position, &level)
+            };
+            if below.holds(&p.position, p.radius) || around() {
                 continue;
             }
             let x = p.position;
@@ -84,6 +91,112 @@ pub(super) fn check_held(
         }
     }
     Ok(())
+}
+
+/// The elements below a point, found through a grid over the plane
+/// perpendicular to gravity: each polygon is listed in the cells its outline
+/// (widened by the largest radius) covers, so that a particle tests only the
+/// few that can be below it (a million particles over a 50,000-triangle
+/// mesh); planes are tested always.
+struct Below<'a> {
+    planes: Vec<&'a WallElement<f64>>,
+    axes: (Vector3<f64>, Vector3<f64>),
+    down: Vector3<f64>,
+    origin: (f64, f64),
+    cell: f64,
+    dims: (usize, usize),
+    cells: Vec<Vec<&'a WallElement<f64>>>,
+}
+
+impl<'a> Below<'a> {
+    fn new(walls: &[Vec<&'a WallElement<f64>>], down: &Vector3<f64>, reach: f64) -> Below<'a> {
+        let any = if down.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let u = down.cross(&any).normalize();
+        let v = down.cross(&u);
+        let mut planes = Vec::new();
+        let mut boxes = Vec::new();
+        for e in walls.iter().flatten() {
+            match e {
+                WallElement::Plane { .. } => planes.push(*e),
+                WallElement::Polygon { vertices, .. } => {
+                    let (mut lo, mut hi) = (
+                        (f64::INFINITY, f64::INFINITY),
+                        (f64::NEG_INFINITY, f64::NEG_INFINITY),
+                    );
+                    for x in vertices {
+                        let (a, b) = (x.dot(&u), x.dot(&v));
+                        lo = (lo.0.min(a), lo.1.min(b));
+                        hi = (hi.0.max(a), hi.1.max(b));
+                    }
+                    boxes.push((
+                        *e,
+                        (lo.0 - reach, lo.1 - reach),
+                        (hi.0 + reach, hi.1 + reach),
+                    ));
+                }
+            }
+        }
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for (_, a, b) in &boxes {
+            lo = (lo.0.min(a.0), lo.1.min(a.1));
+            hi = (hi.0.max(b.0), hi.1.max(b.1));
+        }
+        // About as many cells as elements, none smaller than a particle.
+        let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-12);
+        let n = (boxes.len() as f64).sqrt().ceil().clamp(1.0, 1024.0);
+        let cell = (span / n).max(reach).max(1e-12);
+        let dims = (
+            (((hi.0 - lo.0) / cell).floor() as usize + 1).min(4096),
+            (((hi.1 - lo.1) / cell).floor() as usize + 1).min(4096),
+        );
+        let mut cells = vec![Vec::new(); if boxes.is_empty() { 0 } else { dims.0 * dims.1 }];
+        let index =
+            |x: f64, o: f64, n: usize| (((x - o) / cell).floor().max(0.0) as usize).min(n - 1);
+        for (e, a, b) in boxes {
+            for i in index(a.0, lo.0, dims.0)..=index(b.0, lo.0, dims.0) {
+                for j in index(a.1, lo.1, dims.1)..=index(b.1, lo.1, dims.1) {
+                    cells[i * dims.1 + j].push(e);
+                }
+            }
+        }
+        Below {
+            planes,
+            axes: (u, v),
+            down: *down,
+            origin: lo,
+            cell,
+            dims,
+            cells,
+        }
+    }
+
+    /// Whether a wall lies below `p` within `radius` of its line.
+    fn holds(&self, p: &Vector3<f64>, radius: f64) -> bool {
+        if self.planes.iter().any(|e| meets(e, p, &self.down, radius)) {
+            return true;
+        }
+        if self.cells.is_empty() {
+            return false;
+        }
+        let (a, b) = (p.dot(&self.axes.0), p.dot(&self.axes.1));
+        let (i, j) = (
+            (a - self.origin.0) / self.cell,
+            (b - self.origin.1) / self.cell,
+        );
+        if i < 0.0 || j < 0.0 || i >= self.dims.0 as f64 || j >= self.dims.1 as f64 {
+            return false;
+        }
+        self.cells[i as usize * self.dims.1 + j as usize]
+            .iter()
+            .any(|e| meets(e, p, &self.down, radius))
+    }
 }
 
 /// Eight directions perpendicular to `down`, the first at an angle to any

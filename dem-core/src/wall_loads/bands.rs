@@ -91,25 +91,40 @@ impl Bands {
             ));
         }
         let height = (hi - lo) / count as f64;
-        let areas = (0..count)
-            .map(|k| {
-                let (a, b) = (lo + k as f64 * height, lo + (k + 1) as f64 * height);
-                polygons.iter().map(|p| area_between(p, &up, a, b)).sum()
-            })
-            .collect();
-        Ok(Bands {
+        let mut b = Bands {
             wall,
             up: up.into(),
             bottom: lo,
             height,
-            areas,
-        })
+            areas: vec![0.0; count],
+        };
+        for p in &polygons {
+            let (a, z) = p
+                .iter()
+                .map(|v| v.dot(&up))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), h| {
+                    (a.min(h), z.max(h))
+                });
+            if z - a <= 1e-12 * (hi - lo) {
+                // A level polygon (a floor in the wall) is all in the band of its height.
+                let k = b.band_of(a);
+                b.areas[k] += area_between(p, &up, f64::NEG_INFINITY, f64::INFINITY);
+                continue;
+            }
+            for k in 0..count {
+                let (from, to) = b.span(k);
+                b.areas[k] += area_between(p, &up, from, to);
+            }
+        }
+        Ok(b)
     }
 
-    /// The band of a particle centred at height `h`, if it lies within the wall's extent.
-    pub fn band_of(&self, h: f64) -> Option<usize> {
+    /// The band of a particle centred at height `h`: a centre below the wall's
+    /// extent (touching its lowest edge) counts in the lowest band, one above
+    /// it in the highest.
+    pub fn band_of(&self, h: f64) -> usize {
         let k = ((h - self.bottom) / self.height).floor();
-        (k >= 0.0 && (k as usize) < self.areas.len()).then_some(k as usize)
+        (k.max(0.0) as usize).min(self.areas.len() - 1)
     }
 
     /// The band's bottom and top heights, m.
@@ -121,7 +136,11 @@ impl Bands {
 
 /// The area of the convex polygon `p` between heights `a` and `b` along `up`.
 fn area_between(p: &[Vector3<f64>], up: &Vector3<f64>, a: f64, b: f64) -> f64 {
-    let clipped = clip(&clip(p, up, a), &-up, -b);
+    let clipped = if a.is_finite() {
+        clip(&clip(p, up, a), &-up, -b)
+    } else {
+        p.to_vec()
+    };
     if clipped.len() < 3 {
         return 0.0;
     }
@@ -184,8 +203,9 @@ mod tests {
         for a in &b.areas {
             assert!((a - 4.0 * s * 0.25).abs() < 1e-12, "{a}");
         }
-        assert_eq!(b.band_of(0.3), Some(1));
-        assert_eq!(b.band_of(1.2), None);
+        assert_eq!(b.band_of(0.3), 1);
+        assert_eq!(b.band_of(1.2), 3);
+        assert_eq!(b.band_of(-0.01), 0);
         assert_eq!(b.span(1), (0.25, 0.5));
     }
 }

@@ -140,9 +140,7 @@ pub fn sum<'a>(
 /// One hit into its band, by the height of the particle's centre `at`.
 fn add_to_band(b: &Bands, out: &mut [BandLoad], e: &WallElement<f64>, at: [f64; 3], hit: &WallHit) {
     let up = nalgebra::Vector3::from(b.up);
-    let Some(k) = b.band_of(nalgebra::Vector3::from(at).dot(&up)) else {
-        return;
-    };
+    let k = b.band_of(nalgebra::Vector3::from(at).dot(&up));
     let n = match e {
         WallElement::Plane { normal, .. } | WallElement::Polygon { normal, .. } => normal,
     };

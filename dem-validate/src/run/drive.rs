@@ -5,7 +5,7 @@
 
 use super::checkpoints::{self, Progress};
 use super::finish::{finish, Ending};
-use super::record::record;
+use super::record::{record, Due};
 use super::schedule::Schedule;
 use super::{cadence::Cadence, interrupt_flag, loads::LoadPlan, progress, write_failure};
 use super::{Prepared, RunArgs, PARTICLE_STEPS_PER_CHUNK};
@@ -90,8 +90,8 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
     let mut step = backend.query(Fields::NONE).summary.steps;
     let checkpointing = settings.checkpoint_every.is_some().then_some(out.as_path());
     let failed = |path: &Path, e| write_failure(path, e, checkpointing);
-    let write = |backend: &dyn Backend, outputs: &mut _, step, last| {
-        record(backend, outputs, &schedule, &model, fill_mass, step, last)
+    let write = |backend: &dyn Backend, outputs: &mut _, step, due| {
+        record(backend, outputs, &schedule, &model, fill_mass, step, due)
             .map_err(|(p, e)| failed(&p, e))
     };
     let save = |backend: &dyn Backend,
@@ -123,7 +123,7 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
         if let Some(v) = &mut outputs.vtk {
             v.tag(backend);
         }
-        write(backend, &mut outputs, step, false)?;
+        write(backend, &mut outputs, step, Due::Now)?;
         if schedule.gate == Some(0) {
             ke_at_gate = Some(backend.query(Fields::NONE).summary.kinetic_energy);
         }
@@ -160,22 +160,29 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
             display.println(&w.to_string());
         }
         warned = run_warnings.len();
-        if !warned_early && schedule.gate.is_some_and(|g| step <= g) && after.discharged_count > 0 {
-            warned_early = true;
-            display.println(&format!(
-                "warning: {}",
-                early_discharge(&model, after.discharged_count)
-            ));
+        if let Some(gate) = model.gate_open_time().filter(|_| !warned_early) {
+            // The discharges before the gate's time, as the summary counts them.
+            let before = schedule.gate.is_some_and(|g| step <= g) && after.discharged_count > 0;
+            let early = if before {
+                let events = backend.discharges();
+                events.iter().filter(|e| e.time < gate).count()
+            } else {
+                0
+            };
+            if early > 0 {
+                warned_early = true;
+                display.println(&format!("warning: {}", early_discharge(&model, early)));
+            }
         }
         if let Err(e) = result {
             ending = Ending::Stopped(e.to_string());
-            write(backend, &mut outputs, step, true)?;
+            write(backend, &mut outputs, step, Due::All)?;
             break;
         }
         if after.particles == 0 && after.discharged_count >= n0 {
             // Nothing is left to simulate (nor to pour in).
             ending = Ending::AllDischarged;
-            write(backend, &mut outputs, step, true)?;
+            write(backend, &mut outputs, step, Due::All)?;
             break;
         }
         // The still-watch looks at output times only, so that chunking (and so
@@ -187,10 +194,10 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
             .and_then(|w| w.still(backend).then(|| *w.rule()))
         {
             ending = Ending::Still(r);
-            write(backend, &mut outputs, step, true)?;
+            write(backend, &mut outputs, step, Due::All)?;
             break;
         }
-        write(backend, &mut outputs, step, false)?;
+        write(backend, &mut outputs, step, Due::Now)?;
         let due = schedule
             .checkpoint
             .is_some_and(|c| c.due(step) && step < total);
@@ -204,7 +211,7 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
                 step,
             };
             // A last row for whoever reads the files now; a resume cuts it off.
-            write(backend, &mut outputs, step, true)?;
+            write(backend, &mut outputs, step, Due::Rest)?;
             break;
         }
         display.update(point(&after));

@@ -331,6 +331,9 @@ fn start(args: &RunArgs) -> Result<Prepared, Failure> {
     ] {
         let _ = std::fs::remove_file(out.join(stale));
     }
+    for stale in [vtk::FOLDER, fields::FOLDER] {
+        let _ = std::fs::remove_dir_all(out.join(stale));
+    }
     let wall_loads = scene.output.wall_loads.clone();
     let mut outputs = Outputs::create(
         &out,

@@ -10,7 +10,19 @@ use std::path::PathBuf;
 /// A write that failed: the file and the error.
 pub type WriteError = (PathBuf, std::io::Error);
 
-/// Writes what is due at `step` (everything when `last`).
+/// What a stop writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Due {
+    /// What the cadences give at this step.
+    Now,
+    /// Everything: the run's last step.
+    All,
+    /// Everything not written by `Now` at this step (a last row for whoever
+    /// reads the files after Ctrl-C, which a resume cuts off again).
+    Rest,
+}
+
+/// Writes what `due` asks at `step`.
 pub fn record(
     backend: &dyn Backend,
     w: &mut Outputs,
@@ -18,8 +30,14 @@ pub fn record(
     model: &Model,
     fill_mass: f64,
     step: u64,
-    last: bool,
+    due: Due,
 ) -> Result<(), WriteError> {
+    let due_now = |c: &super::cadence::Cadence| schedule.due(c, step, false);
+    let write = |c: &super::cadence::Cadence| match due {
+        Due::Now => due_now(c),
+        Due::All => true,
+        Due::Rest => !due_now(c),
+    };
     let s = backend.query(Fields::NONE).summary;
     let events = backend.discharges();
     let rows: Vec<EventRow> = events[w.events_written..]
@@ -34,7 +52,7 @@ pub fn record(
         .append_rows(&rows)
         .map_err(|e| (w.events.path().to_owned(), e))?;
     w.events_written = events.len();
-    if schedule.due(&schedule.output, step, last) {
+    if write(&schedule.output) {
         let row = CurveRow {
             time_s: s.time,
             discharged_count: s.discharged_count,
@@ -54,7 +72,7 @@ pub fn record(
         }
     }
     if let (Some(t), Some(cadence)) = (&mut w.trace, &schedule.trace) {
-        if schedule.due(cadence, step, last) {
+        if write(cadence) {
             t.append_rows(&trace_rows(backend, s.time))
                 .map_err(|e| (t.path().to_owned(), e))?;
         }
@@ -68,16 +86,24 @@ pub fn record(
                 })
                 .wall_loads
         };
-        files.record(s.time, step, schedule.total, last, now, model)?;
+        let loads_due = files.plan.due(step, schedule.total);
+        match due {
+            Due::Now => files.record(s.time, step, schedule.total, false, now, model)?,
+            Due::All => files.record(s.time, step, schedule.total, true, now, model)?,
+            Due::Rest if !loads_due => {
+                files.record(s.time, step, schedule.total, true, now, model)?
+            }
+            Due::Rest => {}
+        }
     }
     if let (Some(v), Some(cadence)) = (&mut w.vtk, &schedule.vtk) {
-        if schedule.due(cadence, step, last) {
+        if write(cadence) {
             v.frame(backend, model)
                 .map_err(|e| (v.dir().to_owned(), e))?;
         }
     }
     if let (Some(f), Some(cadence)) = (&mut w.fields, &schedule.fields) {
-        if schedule.due(cadence, step, last) {
+        if write(cadence) {
             f.frame(backend, model)
                 .map_err(|e| (f.dir().to_owned(), e))?;
         }
