@@ -68,8 +68,9 @@ fn summary(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
-fn events(out: &Path) -> Vec<(f64, f64)> {
-    std::fs::read_to_string(out.join("discharge_events.csv"))
+/// Columns 0 and 2 of a CSV file's rows: (time, mass) in the discharge files.
+fn time_and_mass(path: &Path) -> Vec<(f64, f64)> {
+    std::fs::read_to_string(path)
         .unwrap()
         .lines()
         .skip(1)
@@ -78,6 +79,10 @@ fn events(out: &Path) -> Vec<(f64, f64)> {
             (f[0].parse().unwrap(), f[2].parse().unwrap())
         })
         .collect()
+}
+
+fn events(out: &Path) -> Vec<(f64, f64)> {
+    time_and_mass(&out.join("discharge_events.csv"))
 }
 
 /// The earliest removed wall is the gate, the plan says so, and t50, the
@@ -225,15 +230,7 @@ fn unit_slips_and_a_late_gate_are_warned_of() {
 fn the_discharge_is_split_by_size_class() {
     let (o, out) = run("classes", &silo(FILL, ""), &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let curve: Vec<(f64, f64)> = std::fs::read_to_string(out.join("discharge.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            (f[0].parse().unwrap(), f[2].parse().unwrap())
-        })
-        .collect();
+    let curve = time_and_mass(&out.join("discharge.csv"));
     let text = std::fs::read_to_string(out.join("discharge_classes.csv")).unwrap();
     let rows: Vec<Vec<String>> = text
         .lines()

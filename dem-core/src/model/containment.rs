@@ -110,13 +110,7 @@ struct Below<'a> {
 
 impl<'a> Below<'a> {
     fn new(walls: &[Vec<&'a WallElement<f64>>], down: &Vector3<f64>, reach: f64) -> Below<'a> {
-        let any = if down.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = down.cross(&any).normalize();
-        let v = down.cross(&u);
+        let (u, v) = level_axes(down);
         let mut planes = Vec::new();
         let mut boxes = Vec::new();
         for e in walls.iter().flatten() {
@@ -199,16 +193,21 @@ impl<'a> Below<'a> {
     }
 }
 
-/// Eight directions perpendicular to `down`, the first at an angle to any
-/// axis (a box's edges would otherwise line up with them).
-fn level_lines(down: &Vector3<f64>) -> Vec<Vector3<f64>> {
+/// Two unit vectors perpendicular to `down` and to each other.
+fn level_axes(down: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let any = if down.x.abs() < 0.9 {
         Vector3::x()
     } else {
         Vector3::y()
     };
     let u = down.cross(&any).normalize();
-    let v = down.cross(&u);
+    (u, down.cross(&u))
+}
+
+/// Eight directions perpendicular to `down`, the first at an angle to any
+/// axis (a box's edges would otherwise line up with them).
+fn level_lines(down: &Vector3<f64>) -> Vec<Vector3<f64>> {
+    let (u, v) = level_axes(down);
     (0..8)
         .map(|k| {
             let a = std::f64::consts::FRAC_PI_8 * (2 * k + 1) as f64 + 0.1234;
