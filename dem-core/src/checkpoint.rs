@@ -120,7 +120,7 @@ pub fn locate(path: &Path) -> Result<PathBuf, SceneError> {
             SceneError::new(
                 path.display().to_string(),
                 format!("holds no checkpoint ({NEWEST} or {PREVIOUS})"),
-                "give the output folder of a run started with --checkpoint-every",
+                "give the output folder of a run that saved checkpoints",
             )
         })
 }
@@ -148,7 +148,7 @@ pub fn read<D: DeserializeOwned>(path: &Path) -> Result<Checkpoint<D>, SceneErro
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
         return refuse(
             "is not a checkpoint file (its first bytes are not a checkpoint's)".into(),
-            "give a checkpoint.dem written by dem-validate run --checkpoint-every",
+            "give a checkpoint.dem written by `checkpoint::write`",
         );
     }
     let word = |at: usize, n: usize| -> u64 {

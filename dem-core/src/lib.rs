@@ -20,8 +20,7 @@
 //! kill cannot leave half-written, and reads it back checked whole.
 //! [`ending`] says when a run has nothing left to simulate before its end
 //! time. [`position`] holds a particle's place so that nearby places
-//! subtract accurately in f32 (a voxel and an offset). [`tolerance`] derives what rounding a state to f32 may change in its
-//! forces (the tolerances of `dem-validate compare`). [`wall_loads`] sums
+//! subtract accurately in f32 (a voxel and an offset). [`wall_loads`] sums
 //! what each wall takes from the particles. SI units throughout: m,
 //! kg, s, N. Driving a simulation takes a dozen lines; see the crate docs of
 //! `dem-cpu` for a complete example.
@@ -39,7 +38,6 @@ pub mod position;
 pub mod real;
 pub mod rng;
 pub mod scene;
-pub mod tolerance;
 pub mod verify;
 pub mod wall_loads;
 

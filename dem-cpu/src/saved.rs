@@ -146,7 +146,7 @@ impl<R: Real> CpuBackend<R> {
                     r.skin,
                     self.lists.skin.to_f64()
                 ),
-                "resume with the skin the run started with (CpuOptions::skin, --skin)",
+                "resume with the skin the run started with (CpuOptions::skin)",
             ));
         }
         let n = r.ids.len();

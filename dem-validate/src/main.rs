@@ -124,8 +124,22 @@ enum Command {
     Drum(drum::DrumArgs),
 }
 
+/// The command line with `--compare` read as `compare`: the user's design card
+/// spells the cross-check `dem-validate --compare SCENE ...`.
+fn spelled(args: impl Iterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    args.enumerate()
+        .map(|(k, a)| {
+            if k == 1 && a == "--compare" {
+                "compare".into()
+            } else {
+                a
+            }
+        })
+        .collect()
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(spelled(std::env::args_os()));
     let result = match cli.command {
         Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::bench(args),

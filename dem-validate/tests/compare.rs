@@ -77,6 +77,30 @@ fn cpu_f32_follows_the_reference_on_the_small_scenes() {
     }
 }
 
+/// `dem-validate --compare SCENE ...` is the same command as `compare` (the
+/// spelling of the user's design card): the same checks, the same result.
+#[test]
+fn the_compare_flag_spells_the_same_command() {
+    let out = scratch("spelled");
+    let o = bin()
+        .arg("--compare")
+        .arg(scene("binary-impact"))
+        .args([
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--candidate",
+            "cpu-f32",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", show(&o));
+    let v = json(&std::fs::read_to_string(out.join("compare.json")).unwrap());
+    assert_eq!(v["passed"], true);
+    assert_eq!(v["trajectories"]["status"], "passed");
+}
+
 /// The reduced hopper of check 3's tests: 300 beads, the gate opens at 0.6 s and
 /// all have left by 1.0 s; both backends at 4 packings (df = 6).
 const REDUCED_HOPPER: [&str; 9] = [

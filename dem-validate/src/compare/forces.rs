@@ -1,9 +1,9 @@
 //! Check 1 of `compare`: forces and torques on identical states. Each snapshot
 //! of the reference run is loaded into both backends and their forces and
 //! torques compared particle by particle against the bounds of
-//! `dem_core::tolerance::bounds` (docs/COMPARE.md, "Check 1").
+//! `tolerance::bounds` (docs/COMPARE.md, "Check 1").
 
-use dem_core::tolerance::bounds;
+use super::tolerance::bounds;
 use dem_core::{Backend, Fields, Model, Start, State};
 
 use super::report::{ErrorStats, ForceCheck, SnapshotResult};

@@ -17,12 +17,13 @@
 //! This module is the command: its arguments and the flow of the checks. A run
 //! is driven by [`drive`]; the checks are [`forces`], [`trajectories`] and
 //! [`bulk`], their report [`report`]; the tolerances come from
-//! `dem_core::tolerance`.
+//! [`tolerance`] (with its unit tests).
 
 mod bulk;
 mod drive;
 mod forces;
 mod report;
+mod tolerance;
 mod trajectories;
 
 use crate::{default_out, io_failure, Failure};

@@ -2,7 +2,7 @@
 //! by both backends, against the worst-case accumulation of f32 rounding along
 //! the reference trajectory (docs/COMPARE.md, "Check 2").
 
-use dem_core::tolerance::ulp32;
+use super::tolerance::ulp32;
 use dem_core::{Model, State};
 use nalgebra::Vector3;
 

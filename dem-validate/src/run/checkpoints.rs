@@ -116,8 +116,24 @@ pub struct Resumed {
 
 /// Reads the checkpoint in `path` (a run folder or a checkpoint file).
 pub fn load(path: &Path) -> Result<Resumed, Failure> {
-    let from = checkpoint::locate(path)?;
-    let c: Checkpoint<(String, Progress)> = checkpoint::read(&from)?;
+    // The library's messages in the command's terms: the flag that writes checkpoints.
+    let flag = |mut e: dem_core::error::SceneError| {
+        if e.fix.contains("checkpoint") {
+            e.fix = e
+                .fix
+                .replace(
+                    "by `checkpoint::write`",
+                    "by dem-validate run --checkpoint-every",
+                )
+                .replace(
+                    "a run that saved checkpoints",
+                    "a run started with --checkpoint-every",
+                );
+        }
+        e
+    };
+    let from = checkpoint::locate(path).map_err(flag)?;
+    let c: Checkpoint<(String, Progress)> = checkpoint::read(&from).map_err(flag)?;
     let (source, progress) = c.driver.clone();
     let model = Model::parse(&c.scene_text, &c.scene_file).map_err(|e| {
         Failure::BadInput(format!(

@@ -9,13 +9,13 @@
 //! one piece of statistics the checks need, and it exists to size a tolerance; a
 //! module of its own would hold a single table.
 
-use crate::model::{Model, ParticleInit};
-use crate::physics::contact_law::TangentialModel;
-use crate::physics::geometry::WallElement;
-use crate::physics::material::damping_coefficient;
-use crate::physics::narrow_phase::{contact, wall_contact};
-use crate::position::element_origin;
-use crate::State;
+use dem_core::model::{Model, ParticleInit};
+use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::geometry::WallElement;
+use dem_core::physics::material::damping_coefficient;
+use dem_core::physics::narrow_phase::{contact, wall_contact};
+use dem_core::position::element_origin;
+use dem_core::State;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// The orientation of a body as the narrow phase takes it. Bitwise the
@@ -553,8 +553,8 @@ pub fn t80(df: usize) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::backend::Summary;
-    use crate::scene::Scene;
+    use dem_core::scene::Scene;
+    use dem_core::Summary;
 
     /// single-bounce's bead material (k = 3.2e5 N/m, mu = mu_wall = 0.3, e = 0.45),
     /// radius 4 mm, the particles given (far from each other: where they sit in the
