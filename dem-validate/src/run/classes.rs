@@ -8,7 +8,7 @@
 //! fill holds them, above 1 where this class leaves first (the normalised
 //! mass fraction of Ketterhagen et al., Chem. Eng. Sci. 62, 2007).
 
-use super::outputs::Appender;
+use super::files::Appender;
 use crate::rows;
 use dem_core::{Discharge, Model};
 use serde::{Deserialize, Serialize};

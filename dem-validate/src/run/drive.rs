@@ -4,7 +4,7 @@
 //! summary.
 
 use super::checkpoints::{self, Progress};
-use super::finish::{finish, Ending};
+use super::finish::{early_discharge, finish, Ending};
 use super::record::{record, Due};
 use super::schedule::Schedule;
 use super::{cadence::Cadence, interrupt_flag, loads::LoadPlan, progress, write_failure};
@@ -238,15 +238,4 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
         print: args.print_summary,
         failed: &failed,
     })
-}
-
-/// The warning of particles discharged before the gate opened.
-pub(super) fn early_discharge(model: &dem_core::Model, count: usize) -> String {
-    let gate = model.gate.as_ref().expect("a gate");
-    format!(
-        "{count} particles discharged before the gate {} opened at {} s: they may have started \
-         outside the walls, or fall past the gate (docs/SCENES.md, \"Start checks\")",
-        model.walls[gate.wall].name,
-        Secs(gate.time)
-    )
 }

@@ -1,7 +1,8 @@
 //! The end of a run: `summary.json`, the lines printed, the chart, and the
 //! exit status the way the run ended.
 
-use super::outputs::{self, Outputs};
+use super::files;
+use super::outputs::Outputs;
 use super::summary::{print_summary, shares, ModelChoice, RunSummary};
 use crate::discharge::figures;
 use crate::{chart, Failure};
@@ -94,7 +95,7 @@ pub fn finish(f: Finish) -> Result<(), Failure> {
     let mut warnings = model.warnings.clone();
     if let Some(early) = gate.map(|t| events.iter().filter(|e| e.time < t).count()) {
         if early > 0 {
-            warnings.push(super::drive::early_discharge(model, early));
+            warnings.push(early_discharge(model, early));
         }
     }
     let short = model.pour.len() - entered.min(model.pour.len());
@@ -145,8 +146,7 @@ pub fn finish(f: Finish) -> Result<(), Failure> {
     };
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     let summary_path = f.out.join("summary.json");
-    outputs::write_whole(&summary_path, json.as_bytes())
-        .map_err(|e| (f.failed)(&summary_path, e))?;
+    files::write_whole(&summary_path, json.as_bytes()).map_err(|e| (f.failed)(&summary_path, e))?;
     if f.print {
         for w in &warnings[model.warnings.len()..] {
             eprintln!("warning: {w}");
@@ -189,7 +189,7 @@ fn chart_of(
     }
     curve.push((end, m / fill_mass.max(1e-300)));
     let svg = out.join("discharge.svg");
-    let svg_beside = outputs::writing(&svg);
+    let svg_beside = files::writing(&svg);
     chart::discharge_chart(
         &svg_beside,
         &format!("{}: discharge", model.name),
@@ -198,4 +198,15 @@ fn chart_of(
     )
     .and_then(|()| std::fs::rename(&svg_beside, &svg).map_err(|e| e.to_string()))
     .unwrap_or_else(|e| eprintln!("warning: {}: chart not written: {e}", svg.display()));
+}
+
+/// The warning of particles discharged before the gate opened.
+pub fn early_discharge(model: &dem_core::Model, count: usize) -> String {
+    let gate = model.gate.as_ref().expect("a gate");
+    format!(
+        "{count} particles discharged before the gate {} opened at {} s: they may have started \
+         outside the walls, or fall past the gate (docs/SCENES.md, \"Start checks\")",
+        model.walls[gate.wall].name,
+        Secs(gate.time)
+    )
 }

@@ -10,7 +10,7 @@
 //! docs/OUTPUT.md). The window's state goes into a checkpoint.
 
 use super::cadence::Cadence;
-use super::outputs::Appender;
+use super::files::Appender;
 use crate::rows;
 use dem_core::error::Secs;
 use dem_core::scene::WallLoadOutput;

@@ -12,6 +12,7 @@ mod checkpoints;
 mod classes;
 mod drive;
 pub mod fields;
+mod files;
 mod finish;
 mod loads;
 mod outputs;

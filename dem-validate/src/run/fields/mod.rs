@@ -10,7 +10,7 @@
 
 pub mod grain;
 
-use super::outputs::write_whole;
+use super::files::write_whole;
 use super::vtk::xml::{self, Appended};
 use crate::Failure;
 use dem_core::error::Num;

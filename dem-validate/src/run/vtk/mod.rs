@@ -13,7 +13,7 @@ mod particles;
 mod walls;
 pub(super) mod xml;
 
-use super::outputs::write_whole;
+use super::files::write_whole;
 use crate::suite::flow_pattern::initial_layers;
 use dem_core::physics::shape::ParticleShape;
 use dem_core::{Backend, Fields, Model, State};
