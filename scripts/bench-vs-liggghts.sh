@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Side by side, in one run on one machine: LIGGGHTS 3.8 (Debian package) and
 # dem-validate bench on settled beds of 2,000, 20,000 and about 100,000 spheres, one core each.
-# LIGGGHTS runs its own anchor scripts from ../shared/anchors/liggghts (its bed:
+# LIGGGHTS runs its own anchor scripts from docs/reference/anchors/liggghts (its bed:
 # d = 10 mm, laterally periodic, hooke with tangential history); ours runs the lab
 # bead bed of dem_core::bed (d = 8 mm, walls, stick-slip). Both are about 18
 # diameters deep with about 5 contacts per particle. The large beds are tiles of
@@ -11,7 +11,7 @@
 # second and the ratios, for the gather (--gather) and for pair-once (--pairs-once, the default up to a million spheres). Usage: scripts/bench-vs-liggghts.sh [STEPS_2000] [STEPS_20000] [STEPS_100000]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-anchor="$root/../shared/anchors/liggghts"
+anchor="$root/docs/reference/anchors/liggghts"
 work=${LIGGGHTS_WORK:-/tmp/liggghts}
 steps_small=${1:-5000}
 steps_large=${2:-1000}

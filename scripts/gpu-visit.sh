@@ -8,7 +8,7 @@
 # BASE (a git revision, e.g. ae96047, the last commit before voxel positions) also
 # builds that revision's binary as gpu-visit/dem-validate-base: the benches then run
 # both binaries one after the other on the same device, so the cost of a change is a
-# ratio measured in one visit (docs/BENCHMARKS.md, "Voxel positions").
+# ratio measured in one visit (docs/BENCHMARKS.md, "The GPU backend").
 #
 # The GPU machine needs a Vulkan driver (NVIDIA's ships nvidia_icd.json and
 # libGLX_nvidia.so.0); if only the Vulkan loader is missing, the build step

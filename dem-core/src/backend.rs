@@ -3,6 +3,7 @@
 //! depend on dem-core and never on each other.
 
 use crate::error::{MachineError, RunError, RunWarning, SceneError, StartError};
+pub use crate::model::guards::energy_scale;
 use crate::model::{Model, ParticleInit};
 use crate::wall_loads::WallLoads;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -434,22 +435,4 @@ pub fn restore(model: &Model, s: &State) -> Result<(Vec<ParticleInit>, u64), Sce
     }
     let steps = (s.summary.time / model.time_step).round() as u64;
     Ok((restored, steps))
-}
-
-/// The energy scale of a scene, against which energy growth is judged:
-/// kinetic energy plus the weight of the particles over their height span and
-/// a few radii (so that a single resting particle still has a scale). Each
-/// item is (mass, potential energy, kinetic energy, radius).
-pub fn energy_scale(gravity: f64, particles: impl Iterator<Item = (f64, f64, f64, f64)>) -> f64 {
-    let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) =
-        (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
-    for (m, potential, ke, r) in particles {
-        let h = potential / m;
-        lo = lo.min(h);
-        hi = hi.max(h);
-        mass += m;
-        kinetic += ke;
-        rmax = rmax.max(r);
-    }
-    kinetic + mass * ((hi - lo).max(0.0) + gravity * 4.0 * rmax) + 1e-300
 }

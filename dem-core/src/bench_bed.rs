@@ -2,10 +2,10 @@
 //! dodecahedra) in a box
 //! whose footprint grows with N so that the settled bed is always about 18
 //! diameters deep, like the LIGGGHTS anchor's bed
-//! (shared/anchors/liggghts/RESULTS.md). Used by `dem-validate bench` and the
+//! (docs/reference/peer-codes.md, section 2). Used by `dem-validate bench` and the
 //! criterion benches, so both time the same thing.
 
-use crate::physics::material::{Material, Stiffness};
+use crate::physics::material::Material;
 use crate::scene::{
     ContactModel, Limits, Output, ParticleSource, PlatonicSolid, PolyhedronSize, Region, Scene,
     Shape, Wall, WallShape,
@@ -26,16 +26,7 @@ pub enum BedParticles {
 pub const DT: f64 = 1e-5;
 
 fn bead(restitution: f64) -> Material {
-    Material {
-        name: "bead".into(),
-        density: 1600.0,
-        restitution,
-        friction: 0.3,
-        wall_friction: 0.3,
-        stiffness: Stiffness::Normal(3.2e5),
-        wall_stiffness: None,
-        rolling_friction: 0.0,
-    }
+    Material::bead(restitution, 0.3)
 }
 
 /// A box, with N beads on a lattice above its floor that settle into a bed

@@ -61,7 +61,7 @@ impl StillWatch {
         s.time - since >= self.rule.duration - 1e-12
     }
 
-    fn all_slow(&self, backend: &dyn Backend, s: &crate::Summary) -> bool {
+    fn all_slow(&self, backend: &dyn Backend, s: &crate::backend::Summary) -> bool {
         let v = self.rule.speed;
         // Kinetic energy at least half the mass times the mean square speed: with
         // more than this, some particle moves faster than v (no array read).

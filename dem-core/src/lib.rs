@@ -1,34 +1,43 @@
 //! # dem-core
 //!
-//! The model of the DEM simulator, shared by every backend. Read it in the
-//! order data flows (docs/ARCHITECTURE.md):
+//! The model of the DEM simulator, shared by every backend: what a user
+//! writes, what it is checked and expanded into, the physics every backend
+//! computes, and the [`Backend`] trait. SI units throughout: m, kg, s, N.
+//! Driving a simulation takes a dozen lines; see the crate docs of `dem-cpu`
+//! for a complete example.
 //!
-//! 1. [`scene`]: what a user writes: the RON scene format, the hopper
-//!    builder, particle packings, shape files.
-//! 2. [`model`]: the checked, expanded model that backends run
-//!    ([`Model::load`]): every particle listed, every wall in elements,
-//!    every check of the input, each failure a [`SceneError`] that names the
-//!    place and the fix.
-//! 3. [`physics`]: what every backend computes: materials, the contact force
-//!    law, wall geometry, integration, shapes, polyhedra and their contact
-//!    rule, the narrow-phase entry.
-//! 4. [`backend`]: the [`Backend`] trait every backend implements (step,
-//!    query, reset), its query types, stage timings, and what is shared by
-//!    the backends' step loops (restarts, the energy scale).
+//! The modules, in layers (docs/ARCHITECTURE.md; a module imports only from
+//! its own layer and those above it in this list):
 //!
-//! [`checkpoint`] writes a saved run ([`Backend::save`]) to a file that a
-//! kill cannot leave half-written, and reads it back checked whole.
-//! [`ending`] says when a run has nothing left to simulate before its end
-//! time. [`position`] holds a particle's place so that nearby places
-//! subtract accurately in f32 (a voxel and an offset). [`wall_loads`] sums
-//! what each wall takes from the particles. SI units throughout: m,
-//! kg, s, N. Driving a simulation takes a dozen lines; see the crate docs of
-//! `dem-cpu` for a complete example.
+//! 1. Numbers: [`real`] the floating-point type a backend runs in and how it
+//!    holds a position; [`position`] positions as a voxel and an offset in
+//!    f32, so that nearby positions subtract accurately; [`rng`] the seeded
+//!    draws of packings and pours; [`error`] the errors, each naming the
+//!    place and the fix ([`SceneError`], [`StartError`], [`RunError`]).
+//! 2. [`physics`]: materials, the contact force law, wall geometry and the
+//!    wall grid, prescribed wall motion, integration, shapes, polyhedra and
+//!    their contact rule, the narrow-phase entry.
+//! 3. [`scene`]: the RON scene format, the lab hopper builder, packings,
+//!    shape and wall files.
+//! 4. [`model`]: the checked, expanded model that backends run
+//!    ([`Model::load`]): every particle listed, every wall in elements, the
+//!    time step chosen, the run-time guards' bounds, the warnings.
+//! 5. [`backend`]: the [`Backend`] trait (step, query, discharges, reset,
+//!    save) and its query types; [`wall_loads`] what each wall takes from
+//!    the particles; [`checkpoint`] a saved run as a file that a kill cannot
+//!    leave half-written, read back checked whole; [`ending`] when a run has
+//!    nothing left to simulate.
+//!
+//! With the `fixtures` feature, the scenes and readers that tests, benches
+//! and the tool share: `verify` (closed-form scenes: impacts, a sliding
+//! block), `drum` (the rotating drum and a LIGGGHTS dump reader),
+//! `bench_bed` (the benchmark bed). A library user needs none of them.
 
 pub mod backend;
-#[doc(hidden)]
+#[cfg(feature = "fixtures")]
 pub mod bench_bed;
 pub mod checkpoint;
+#[cfg(feature = "fixtures")]
 pub mod drum;
 pub mod ending;
 pub mod error;
@@ -38,6 +47,7 @@ pub mod position;
 pub mod real;
 pub mod rng;
 pub mod scene;
+#[cfg(feature = "fixtures")]
 pub mod verify;
 pub mod wall_loads;
 

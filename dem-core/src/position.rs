@@ -23,81 +23,22 @@
 //! not below the centre's f64 spacing (an offset under about 2^-30 |x| loses
 //! bits: 1e-9 m at 0.5 m).
 
+pub use crate::real::Position;
 use crate::real::{vec_of, vec_to_f64, Real};
 use nalgebra::Vector3;
 
-/// A particle's position in a backend's real type `R`.
-pub trait Position<R: Real>: Copy + std::fmt::Debug + PartialEq + Send + Sync + 'static {
-    /// The position `x` (m) with voxels of size `voxel` (a power of two, m).
-    fn from_f64(x: [f64; 3], voxel: f64) -> Self;
-    /// The position in f64 (rounded once where the offset's low bits fall
-    /// below the centre's f64 spacing; [`Position::to_parts`] is exact).
-    fn to_f64(&self) -> [f64; 3];
-    /// The position as two parts whose sum it is, each exact in f64: a
-    /// checkpoint's (the voxel's centre and the offset; f64: the position and 0).
-    fn to_parts(&self) -> ([f64; 3], [f64; 3]);
-    /// The position whose [`Position::to_parts`] these are, to the same bits
-    /// (parts that are not a canonical pair are brought to one).
-    fn from_parts(centre: [f64; 3], offset: [f64; 3], voxel: f64) -> Self;
-    /// The position rounded to `R`: for cells, sinks, bounds and energies, which
-    /// need no more than its own spacing.
-    fn approx(&self) -> Vector3<R>;
-    /// `to - self`, accurate to the spacing of the result, not of the positions.
-    fn to(&self, to: &Self) -> Vector3<R>;
-    /// Moves the position by `dx` (a step's drift).
-    fn advance(&mut self, dx: &Vector3<R>, voxel: R);
-    /// Where a contact of this body with `other` is evaluated: the two centres
-    /// in one frame. f32: this body at the origin, the other at the relative
-    /// vector; f64 (whose spacing resolves any contact anywhere): the world,
-    /// as the reference always computed it.
-    fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>);
-    /// The position itself where it is a plain world vector (f64), so that a
-    /// hot loop reads it in place instead of copying it into a frame.
-    fn as_vector(&self) -> Option<&Vector3<R>>;
-    /// Whether a wall element is held relative to its own origin
-    /// ([`element_origin`]) and a particle placed in that frame by a
-    /// difference of positions (f32), or both stay in the world frame (f64).
-    const ELEMENT_FRAMES: bool;
-}
-
-/// A plain vector: the f64 reference's positions (and plain f32, for tests
-/// that show what the voxels change).
-impl<R: Real> Position<R> for Vector3<R> {
+/// f32 holds its positions as voxels: its `Real` impl lives with them, so
+/// that real.rs needs nothing from here.
+impl Real for f32 {
+    type Pos = VoxelPos;
     #[inline(always)]
-    fn from_f64(x: [f64; 3], _voxel: f64) -> Self {
-        vec_of(x)
+    fn of(x: f64) -> Self {
+        x as f32
     }
     #[inline(always)]
-    fn to_f64(&self) -> [f64; 3] {
-        vec_to_f64(self)
+    fn to_f64(self) -> f64 {
+        self as f64
     }
-    fn to_parts(&self) -> ([f64; 3], [f64; 3]) {
-        (vec_to_f64(self), [0.0; 3])
-    }
-    fn from_parts(centre: [f64; 3], offset: [f64; 3], _voxel: f64) -> Self {
-        vec_of([0, 1, 2].map(|k| centre[k] + offset[k]))
-    }
-    #[inline(always)]
-    fn approx(&self) -> Vector3<R> {
-        *self
-    }
-    #[inline(always)]
-    fn to(&self, to: &Self) -> Vector3<R> {
-        to - self
-    }
-    #[inline(always)]
-    fn advance(&mut self, dx: &Vector3<R>, _voxel: R) {
-        *self += dx;
-    }
-    #[inline(always)]
-    fn pair_frame(&self, other: &Self) -> (Vector3<R>, Vector3<R>) {
-        (*self, *other)
-    }
-    #[inline(always)]
-    fn as_vector(&self) -> Option<&Vector3<R>> {
-        Some(self)
-    }
-    const ELEMENT_FRAMES: bool = false;
 }
 
 /// An f32 position: a voxel's centre and the offset from it.
@@ -217,22 +158,6 @@ pub fn voxel_size(min_diameter: f64) -> f64 {
         2f64.powi((2.0 * min_diameter).log2().floor() as i32)
     } else {
         1.0
-    }
-}
-
-/// Where a wall element's local frame sits: the mean of its vertices (a
-/// polygon) or its point (a plane). Its geometry is held relative to this, and
-/// a particle's position relative to it is taken as a difference of
-/// positions, so a contact is resolved at the spacing of the particle's
-/// distance from it (at most the element's size), not of |x|.
-pub fn element_origin(element: &crate::physics::geometry::WallElement<f64>) -> [f64; 3] {
-    use crate::physics::geometry::WallElement;
-    match element {
-        WallElement::Plane { point, .. } => (*point).into(),
-        WallElement::Polygon { vertices, .. } => {
-            let sum: Vector3<f64> = vertices.iter().sum();
-            (sum / vertices.len().max(1) as f64).into()
-        }
     }
 }
 

@@ -1,13 +1,14 @@
-//! Closed forms of the linear spring-dashpot (shared/reference/verification.md)
+//! Closed forms of the linear spring-dashpot (docs/reference/closed-forms.md)
 //! and the measurement of a normal impact through any backend: what the
 //! analytical tests of dem-cpu and the verification study of dem-validate
 //! both use. The closed forms are the textbook's, written from the
 //! coefficients alone; nothing here reads a simulation's output except
 //! [`record_impact`], which only measures.
 
+use crate::backend::{Backend, Fields, State};
+use crate::error::RunError;
 use crate::physics::contact_law::NormalModel;
 use crate::physics::material::{clamped_contact_time_w0, damping_ratio_for};
-use crate::{Backend, Fields, RunError, State};
 use std::f64::consts::PI;
 
 /// The closed forms of one binary normal impact under a normal law.

@@ -5,8 +5,10 @@
 //! that a run that never asks pays nothing and the count is the force pass's.
 
 use crate::checks::Deepest;
-use crate::forces::{pair_contact, Gathered, Scratch, SpringSwap};
+use crate::contact_state::{Gathered, SpringSwap};
+use crate::forces::pair_contact;
 use crate::walls::add_walls;
+use crate::walls::Scratch;
 use crate::CpuBackend;
 use dem_core::real::Real;
 use nalgebra::Vector3;

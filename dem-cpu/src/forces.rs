@@ -4,167 +4,23 @@
 //! particles compute exactly opposite forces and the same spring history.
 
 use crate::checks::Deepest;
+use crate::contact_state::{Gathered, Laws, SpringKey, SpringSwap, Springs};
 use crate::neighbours::NeighbourList;
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
-use crate::walls::{WallTouch, Walls};
+use crate::walls::{Scratch, Walls};
 use crate::CpuBackend;
 use dem_core::physics::contact_law::{
     contact_force, effective_mass, normal_contact_force, sphere_sphere, ContactForce,
-    ContactGeometry, ContactLaw, TangentialModel,
+    ContactGeometry,
 };
-use dem_core::physics::material::MaterialTable;
 use dem_core::physics::narrow_phase::{contact, contact_hinted};
-use dem_core::physics::pair_law::{pair_laws, PairLaw};
-use dem_core::physics::polyhedron_contact::{Manifold, SatHint};
+use dem_core::physics::polyhedron_contact::SatHint;
 use dem_core::position::Position;
 use dem_core::real::Real;
-use dem_core::wall_loads::WallHit;
 use nalgebra::Vector3;
 use rayon::prelude::*;
-
-/// Key of a spring in a particle's history: the partner's id, or a wall element.
-pub type SpringKey = u64;
-pub(crate) const WALL_KEY: u64 = 1 << 63;
-
-/// Tangential springs of one particle's contacts, from the last step.
-pub type Springs<R> = Vec<(SpringKey, Vector3<R>)>;
-
-/// All coefficients of the force law for one scene.
-#[derive(Clone, Debug)]
-pub struct Laws<R: Real> {
-    materials: usize,
-    /// dem-core's flattened table: pairs, then each material against walls.
-    laws: Vec<PairLaw<R>>,
-    tangential: TangentialModel,
-    dt: R,
-    inv_dt: R,
-    pub gravity: Vector3<R>,
-    /// No contact of the scene can exert a torque (frictionless spheres without
-    /// rolling resistance: `dem_core::model::rotation_matters`): contacts take
-    /// the normal force alone.
-    pub torque_free: bool,
-}
-
-impl<R: Real> Laws<R> {
-    pub fn new(
-        table: &MaterialTable,
-        tangential: TangentialModel,
-        rolling: bool,
-        dt: f64,
-        gravity: Vector3<R>,
-    ) -> Self {
-        Self {
-            materials: table.len(),
-            laws: pair_laws(table, rolling),
-            tangential,
-            dt: R::of(dt),
-            inv_dt: R::of(1.0 / dt),
-            gravity,
-            torque_free: false,
-        }
-    }
-
-    pub fn has_springs(&self) -> bool {
-        matches!(self.tangential, TangentialModel::CundallStrack { .. })
-    }
-
-    /// Coefficients of a particle-particle pair of these materials.
-    #[inline(always)]
-    pub fn pair(&self, a: u16, b: u16) -> &PairLaw<R> {
-        &self.laws[a as usize * self.materials + b as usize]
-    }
-
-    /// Coefficients of a particle of material `a` against a wall.
-    #[inline(always)]
-    pub fn wall(&self, a: u16) -> &PairLaw<R> {
-        &self.laws[self.materials * self.materials + a as usize]
-    }
-
-    /// The table's law at `index` (`dem_core::physics::pair_law::wall_law_index`).
-    #[inline(always)]
-    pub fn by_index(&self, index: usize) -> &PairLaw<R> {
-        &self.laws[index]
-    }
-
-    /// The scene's number of materials.
-    #[inline(always)]
-    pub fn materials(&self) -> usize {
-        self.materials
-    }
-
-    #[inline(always)]
-    pub fn resolve(&self, p: &PairLaw<R>, m_eff: R) -> ContactLaw<R> {
-        p.resolve(m_eff, self.tangential, self.dt, self.inv_dt)
-    }
-}
-
-/// Each particle's pair contacts where it is body a, as the gather records
-/// them for fields: the partner's index and the force on the particle.
-pub type PairHits<R> = Vec<Vec<(u32, Vector3<R>)>>;
-
-/// What the force stage found for one particle.
-#[derive(Clone, Copy, Debug)]
-pub struct Gathered<R: Real> {
-    pub force: Vector3<R>,
-    pub torque: Vector3<R>,
-    /// Contacts counted once: pairs where this particle is `a`, plus walls.
-    pub contacts: u32,
-    pub deepest: Deepest,
-}
-
-/// A particle's springs while its force is summed: those of the last step,
-/// and this step's as they are built (written back at the end).
-pub struct SpringSwap<R: Real> {
-    old: Springs<R>,
-    new: Springs<R>,
-}
-
-impl<R: Real> SpringSwap<R> {
-    pub(crate) fn take(springs: &mut Springs<R>) -> Self {
-        let old = std::mem::take(springs);
-        let new = Vec::with_capacity(old.len() + 2);
-        Self { old, new }
-    }
-
-    /// The spring of contact `key`: last step's, or a new one at zero.
-    pub(crate) fn slot(&mut self, key: SpringKey) -> &mut Vector3<R> {
-        let xi = self
-            .old
-            .iter()
-            .find(|(k, _)| *k == key)
-            .map_or(Vector3::zeros(), |s| s.1);
-        self.new.push((key, xi));
-        &mut self.new.last_mut().expect("just pushed").1
-    }
-}
-
-/// Reusable buffers of one worker thread's wall contacts.
-pub struct Scratch<R: Real> {
-    pub(crate) touches: Vec<WallTouch<R>>,
-    /// A polyhedron's wall contacts: first element and the merged manifold.
-    pub(crate) manifolds: Vec<(u32, Manifold<R>)>,
-    /// The wall contacts of the particle last summed, when the wall loads
-    /// are recorded (`Walls::record_loads`).
-    pub(crate) hits: Vec<WallHit>,
-    /// The gather's pair contacts of the particle last summed where it is
-    /// body a (partner's index, force on it), when `record_pairs` (fields).
-    pub(crate) pairs: Vec<(u32, Vector3<R>)>,
-    pub(crate) record_pairs: bool,
-}
-
-impl<R: Real> Default for Scratch<R> {
-    fn default() -> Self {
-        Self {
-            touches: Vec::new(),
-            manifolds: Vec::new(),
-            hits: Vec::new(),
-            pairs: Vec::new(),
-            record_pairs: false,
-        }
-    }
-}
 
 /// Sums the forces and torques on particle `i` at `time`.
 #[allow(clippy::too_many_arguments)]
@@ -294,7 +150,7 @@ fn shaped_contact<R: Real>(
     shapes: &Shapes<R>,
     hint: Option<&mut SatHint>,
 ) -> Option<ContactGeometry<R>> {
-    let (sa, sb) = (shapes.solid(a), shapes.solid(b));
+    let (sa, sb) = (a.solid(shapes), b.solid(shapes));
     let (at_a, at_b) = ((centres.0, &a.orient), (centres.1, &b.orient));
     match hint {
         Some(hint) => contact_hinted(sa, at_a, sb, at_b, hint),

@@ -30,14 +30,15 @@
 mod checks;
 mod contact_counts;
 mod contact_forces;
+mod contact_state;
 mod forces;
 mod integrate;
+mod moving_walls;
 mod neighbours;
 mod order;
 mod pairs_once;
 mod pour;
 mod sinks;
-mod wall_motion;
 mod walls;
 // The particle record and the scene's polyhedra in the backend's real type.
 mod particles;
@@ -46,6 +47,7 @@ mod shapes;
 mod saved;
 
 use checks::Deepest;
+use contact_state::{Laws, Springs};
 use dem_core::backend::{
     energy_scale, restore, Backend, Discharge, Fields, StageTimes, Start, State, Summary,
     ENERGY_CHECK_EVERY,
@@ -55,7 +57,6 @@ use dem_core::model::Model;
 use dem_core::position::Position;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use dem_core::wall_loads::{self, WallHit, WallLoads};
-use forces::{Laws, Springs};
 use integrate::GuardBounds;
 use nalgebra::Vector3;
 use neighbours::NeighbourList;
@@ -138,7 +139,7 @@ pub struct CpuBackend<R: Real = f64> {
     /// Each particle's pair contacts where it is body a (the partner's index
     /// and the force on it), when the scene asks for fields and the gather
     /// runs (pair-once mode keeps them in its buffer): forces.rs.
-    pair_hits: Option<forces::PairHits<R>>,
+    pair_hits: Option<contact_state::PairHits<R>>,
 }
 
 impl<R: Real> CpuBackend<R> {

@@ -70,7 +70,7 @@ pub struct NeighbourList<R: Real> {
     pub built_time: f64,
     pub builds: u64,
     /// How far from each rotating wall's axis the particles reach at the last
-    /// build, m (wall_motion.rs); empty without moving walls.
+    /// build, m (moving_walls.rs); empty without moving walls.
     pub wall_reach: Vec<f64>,
 }
 

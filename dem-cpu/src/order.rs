@@ -7,7 +7,7 @@
 //! `query` hands the state back in id order (lib.rs), so the order is
 //! invisible outside the backend but for the rounding of the sums it sets.
 
-use crate::forces::Springs;
+use crate::contact_state::Springs;
 use crate::particles::Particle;
 use dem_core::position::Position;
 use dem_core::real::Real;

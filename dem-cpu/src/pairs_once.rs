@@ -10,11 +10,13 @@
 //! Stick-slip friction only: a Cundall-Strack scene runs the gather.
 
 use crate::checks::Deepest;
-use crate::forces::{pair_contact, Gathered, Laws, Scratch};
+use crate::contact_state::{Gathered, Laws};
+use crate::forces::pair_contact;
 use crate::neighbours::NeighbourList;
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
+use crate::walls::Scratch;
 use crate::walls::Walls;
 use dem_core::physics::polyhedron_contact::SatHint;
 use dem_core::real::Real;

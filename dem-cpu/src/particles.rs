@@ -4,6 +4,7 @@
 use crate::shapes::{Shapes, SPHERE};
 use dem_core::model::ParticleInit;
 use dem_core::physics::contact_law::Body;
+use dem_core::physics::narrow_phase::Solid;
 use dem_core::position::Position;
 use dem_core::real::{vec_of, Real};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
@@ -71,6 +72,12 @@ impl<R: Real> Particle<R> {
     #[inline(always)]
     pub fn is_sphere(&self) -> bool {
         self.poly == SPHERE
+    }
+
+    /// This particle's shape for the narrow phase.
+    #[inline(always)]
+    pub fn solid<'a>(&self, shapes: &'a Shapes<R>) -> Solid<'a, R> {
+        shapes.solid(self.poly, self.radius)
     }
 
     /// Principal moments per unit mass if this body's differ.

@@ -3,7 +3,6 @@
 //! the narrow phase (dem-core) takes it. Spheres are not in this table: a
 //! scene of spheres never touches it.
 
-use crate::particles::Particle;
 use dem_core::error::SceneError;
 use dem_core::physics::narrow_phase::Solid;
 use dem_core::physics::polyhedron::ConvexPolyhedron;
@@ -75,13 +74,14 @@ impl<R: Real> Shapes<R> {
         Ok(out)
     }
 
-    /// Particle `p`'s shape for the narrow phase.
+    /// The narrow phase's shape of a particle of shape index `poly`
+    /// ([`SPHERE`] or an index into `polyhedra`) and bounding radius `radius`.
     #[inline(always)]
-    pub fn solid(&self, p: &Particle<R>) -> Solid<'_, R> {
-        if p.is_sphere() {
-            return Solid::Sphere { radius: p.radius };
+    pub fn solid(&self, poly: u16, radius: R) -> Solid<'_, R> {
+        if poly == SPHERE {
+            return Solid::Sphere { radius };
         }
-        let poly = &self.polyhedra[p.poly as usize];
+        let poly = &self.polyhedra[poly as usize];
         Solid::Polyhedron {
             geometry: &poly.geometry,
             exact: poly.exact.as_ref(),

@@ -5,16 +5,17 @@
 //! across two coplanar elements is one contact: docs/PHYSICS.md, "Walls"),
 //! and the sum of a particle's wall forces after its particle contacts.
 
-use crate::forces::{Gathered, Laws, Scratch, SpringSwap, WALL_KEY};
+use crate::contact_state::{Gathered, Laws, SpringSwap, WALL_KEY};
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use dem_core::model::ModelWall;
 use dem_core::physics::contact_law::{contact_force, normal_contact_force, ContactGeometry};
+use dem_core::physics::geometry::element_origin;
 use dem_core::physics::geometry::{point_on_polygon, Region, WallElement};
 use dem_core::physics::narrow_phase::wall_contact;
+use dem_core::physics::polyhedron_contact::Manifold;
 use dem_core::physics::wall_grid::WallGrid;
 use dem_core::physics::wall_motion::{WallMotion, WallPose};
-use dem_core::position::element_origin;
 use dem_core::position::Position;
 use dem_core::real::{vec_of, vec_to_f64, Real};
 use dem_core::wall_loads::WallHit;
@@ -22,7 +23,7 @@ use nalgebra::Vector3;
 
 #[derive(Clone, Debug)]
 pub struct Walls<R: Real> {
-    /// Each element relative to its origin (dem-core `position::element_origin`;
+    /// Each element relative to its origin (dem-core `physics::geometry::element_origin`;
     /// the world's origin where `Position::ELEMENT_FRAMES` is off, in f64): a
     /// particle is placed in that frame by a difference of positions
     /// (`Walls::place_particle`), and its contacts are brought to the particle's own
@@ -35,7 +36,7 @@ pub struct Walls<R: Real> {
     /// Each wall's material (an index of the scene's), or `None`.
     pub material: Vec<Option<usize>>,
     /// Each wall's prescribed motion, and its pose at the time the walls were
-    /// last placed (`wall_motion.rs`); `None` for a fixed wall: no transform.
+    /// last placed (`moving_walls.rs`); `None` for a fixed wall: no transform.
     pub motion: Vec<Option<WallMotion>>,
     pub poses: Vec<Option<WallPose<R>>>,
     /// Whether any wall has a material, and whether any moves: without them the
@@ -59,6 +60,32 @@ pub struct WallTouch<R: Real> {
     pub element: u32,
     pub geo: ContactGeometry<R>,
     pub region: Region,
+}
+
+/// Reusable buffers of one worker thread's wall contacts.
+pub struct Scratch<R: Real> {
+    pub(crate) touches: Vec<WallTouch<R>>,
+    /// A polyhedron's wall contacts: first element and the merged manifold.
+    pub(crate) manifolds: Vec<(u32, Manifold<R>)>,
+    /// The wall contacts of the particle last summed, when the wall loads
+    /// are recorded (`Walls::record_loads`).
+    pub(crate) hits: Vec<WallHit>,
+    /// The gather's pair contacts of the particle last summed where it is
+    /// body a (partner's index, force on it), when `record_pairs` (fields).
+    pub(crate) pairs: Vec<(u32, Vector3<R>)>,
+    pub(crate) record_pairs: bool,
+}
+
+impl<R: Real> Default for Scratch<R> {
+    fn default() -> Self {
+        Self {
+            touches: Vec::new(),
+            manifolds: Vec::new(),
+            hits: Vec::new(),
+            pairs: Vec::new(),
+            record_pairs: false,
+        }
+    }
 }
 
 impl<R: Real> Walls<R> {
@@ -392,7 +419,7 @@ fn add_polyhedron_walls<R: Real>(
         let m = match walls.pose(w) {
             None => {
                 let at = walls.place_particle(e as usize, &me.pos);
-                let m = wall_contact(shapes.solid(me), (&at, &me.orient), element);
+                let m = wall_contact(me.solid(shapes), (&at, &me.orient), element);
                 m.map(|m| {
                     if R::Pos::ELEMENT_FRAMES {
                         m.shifted(&-at)
@@ -401,7 +428,7 @@ fn add_polyhedron_walls<R: Real>(
                     }
                 })
             }
-            Some(pose) => walls.polyhedron_contact_moving(pose, shapes.solid(me), me, e),
+            Some(pose) => walls.polyhedron_contact_moving(pose, me.solid(shapes), me, e),
         };
         let Some(m) = m else {
             continue;
@@ -432,7 +459,7 @@ fn add_polyhedron_walls<R: Real>(
 /// Adds one wall contact of particle `me` with element `element` to `sum`,
 /// and to `hits` when the wall loads are recorded.
 /// A scene with wall materials, moving walls or wall loads takes `add_special_contact`
-/// (wall_motion.rs: the pair's law and the particle's velocity relative to the
+/// (moving_walls.rs: the pair's law and the particle's velocity relative to the
 /// wall's surface); without them, today's law, after a predictable branch.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]

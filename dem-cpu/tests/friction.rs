@@ -1,4 +1,4 @@
-//! Friction and rotation against closed forms (shared/reference/verification.md):
+//! Friction and rotation against closed forms (docs/reference/closed-forms.md):
 //! sliding then rolling (the 5/7 law), a sphere on an incline above and below
 //! the friction angle, gross-sliding oblique impact, and rolling resistance.
 //! Each runs with the paper's stick-slip law and with the Cundall-Strack spring,

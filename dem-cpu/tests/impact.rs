@@ -1,5 +1,5 @@
 //! Normal impacts against the closed forms of the linear spring-dashpot
-//! (shared/reference/verification.md): restitution, contact time, maximum
+//! (docs/reference/closed-forms.md): restitution, contact time, maximum
 //! overlap, energy at e = 1, and the static overlap of a resting sphere.
 //!
 //! Tolerances: velocity Verlet evaluates the dashpot with the half-step

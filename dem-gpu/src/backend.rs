@@ -7,9 +7,10 @@
 //! (saved.rs). This module is the orchestration.
 
 use crate::device::Gpu;
-use crate::encode::{Plan, Step, STEPS_PER_SUBMIT};
+use crate::encode::{Plan, Step};
 use crate::pipelines::{bind_group_layouts, Kernels};
 use crate::readback::{self, EnergyBudget};
+use crate::stages::STEPS_PER_SUBMIT;
 use crate::timing::StageTimer;
 use crate::upload::{self, check_model, Polyhedra, Run};
 use dem_core::backend::{
@@ -19,6 +20,9 @@ use dem_core::error::{RunError, RunWarning, StartError};
 use dem_core::model::{Model, ParticleInit};
 use dem_core::scene::OnBreach;
 use std::time::{Duration, Instant};
+
+/// What `Backend::kind` and `Saved::kind` call this backend.
+pub(crate) const KIND: &str = "gpu-f32";
 
 pub use crate::pipelines::step_source;
 pub use crate::upload::{MAX_POLYGON_VERTICES, SPRING_SLOTS};
@@ -301,7 +305,7 @@ impl Backend for GpuBackend {
     }
 
     fn kind(&self) -> String {
-        crate::saved::KIND.into()
+        KIND.into()
     }
 
     /// The state buffers read back whole, and the host's state (saved.rs).

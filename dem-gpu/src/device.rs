@@ -6,6 +6,10 @@ use bytemuck::Pod;
 use std::fmt;
 use wgpu::util::DeviceExt;
 
+/// The features that stage timing needs (timing.rs).
+pub const FEATURES: wgpu::Features =
+    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES);
+
 /// Environment variable that turns a missing adapter into a test failure
 /// (`.ci/run` sets it: CI has lavapipe, so GPU tests must run there, not skip).
 pub const REQUIRE_GPU_VAR: &str = "DEM_REQUIRE_GPU";
@@ -114,8 +118,8 @@ impl Gpu {
             })?;
         let info = adapter.get_info();
         let limits = adapter.limits();
-        let timestamps = if stage_times && adapter.features().contains(crate::timing::FEATURES) {
-            crate::timing::FEATURES
+        let timestamps = if stage_times && adapter.features().contains(FEATURES) {
+            FEATURES
         } else {
             wgpu::Features::empty()
         };

@@ -136,7 +136,7 @@ pub struct Wall {
     /// pose table, [`WallPoses`]); 0: a fixed wall (the bytes of before).
     pub pose: u32,
     /// The origin of the element's frame (dem-core
-    /// `position::element_origin`) as a voxel's centre and offset: `point`
+    /// `physics::geometry::element_origin`) as a voxel's centre and offset: `point`
     /// and the vertices are relative to it.
     pub origin_centre: [f32; 3],
     pub _pad_origin0: u32,

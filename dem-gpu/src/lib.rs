@@ -52,6 +52,7 @@ pub mod pipelines;
 pub mod poly_table;
 mod readback;
 mod saved;
+mod stages;
 mod timing;
 mod upload;
 

@@ -4,7 +4,7 @@
 //! [`Kernel::ALL`].
 
 use crate::device::{compose, Gpu};
-use crate::encode::Kernel;
+use crate::stages::Kernel;
 
 /// The physics twins: each mirrors one Rust module of dem-core (named at its top).
 const COMMON: &str = include_str!("shaders/common.wgsl");

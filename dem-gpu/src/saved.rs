@@ -33,7 +33,7 @@
 //! keeps a digest of those, so that a record is refused by the model of
 //! another scene rather than run on its walls.
 
-use crate::backend::GpuBackend;
+use crate::backend::{GpuBackend, KIND};
 use crate::layout::{
     Discharge, Force, Info, Particle, Spring, Status, WallHit, MAX_WALL_HITS, NONE, WALL_KEY,
 };
@@ -46,9 +46,6 @@ use dem_core::error::{MachineError, SceneError, StartError};
 use dem_core::model::Model;
 use serde::{Deserialize, Serialize};
 use std::mem::size_of;
-
-/// What `Backend::kind` and `Saved::kind` call this backend.
-pub(crate) const KIND: &str = "gpu-f32";
 
 /// The GPU backend's part of a [`Saved`]: the state buffers as their bytes,
 /// f32s as their bits.

@@ -18,13 +18,9 @@
 //! without them. Without the features there is no timer and nothing is
 //! written.
 
-use crate::device::Gpu;
-use crate::encode::Stage;
+use crate::device::{Gpu, FEATURES};
+use crate::stages::Stage;
 use dem_core::StageTimes;
-
-/// The features that stage timing needs.
-pub const FEATURES: wgpu::Features =
-    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::TIMESTAMP_QUERY_INSIDE_PASSES);
 
 /// Timestamps one submission can hold: a reset's force evaluation, one
 /// sampled step and the energy sums, each stage change and each pause.

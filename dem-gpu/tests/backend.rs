@@ -705,7 +705,7 @@ fn a_moving_wall_runs_on_the_gpu_as_on_the_cpu() {
 }
 
 /// A floor polygon of 40 vertices (beyond the 16 a device element holds) is
-/// split at upload into convex pieces (upload.rs, `split_polygon`: the
+/// split at upload into convex pieces (upload/walls.rs, `split_polygon`: the
 /// polygon of every third vertex and the rim pieces between): beads resting
 /// on it, over the inner piece, exactly over the chord between two pieces,
 /// 4.5 mm from a vertex three pieces share, and near the rim, each feel one contact with the

@@ -2,7 +2,7 @@
 //! spheres of the lab hopper's bead material (or of its dodecahedra,
 //! `--shape dodecahedra`), in a box whose footprint grows
 //! with N so that the bed is always about 18 diameters deep (like the
-//! LIGGGHTS anchor's bed: shared/anchors/liggghts/RESULTS.md).
+//! LIGGGHTS anchor's bed: docs/reference/peer-codes.md, section 2).
 
 use crate::{Failure, Precision};
 use clap::Args;

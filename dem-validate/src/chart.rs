@@ -42,7 +42,7 @@ pub fn discharge_chart(
             ))
             .map_err(|e| e.to_string())?
             .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+            .legend(line_key(colour));
     }
     if let Some(t) = gate.filter(|t| *t > 0.0 && *t < t_max) {
         let grey = RGBColor(110, 110, 110);
@@ -63,13 +63,7 @@ pub fn discharge_chart(
             )))
             .map_err(|e| e.to_string())?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -126,15 +120,9 @@ pub fn band_chart(
             ))
             .map_err(|e| e.to_string())?
             .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+            .legend(line_key(colour));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -230,7 +218,7 @@ pub fn fit_chart(
             .draw_series(points.iter().map(|p| Circle::new(*p, 5, colour.filled())))
             .map_err(|e| e.to_string())?
             .label(label.clone())
-            .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+            .legend(dot_key(colour));
     }
     for (k, (label, points)) in lines.iter().enumerate() {
         let colour = PALETTE[k % PALETTE.len()];
@@ -241,15 +229,9 @@ pub fn fit_chart(
             ))
             .map_err(|e| e.to_string())?
             .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+            .legend(line_key(colour));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|e| e.to_string())?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     root.present().map_err(|e| e.to_string())
 }
 
@@ -359,8 +341,7 @@ pub fn log_map_on<DB: DrawingBackend>(
             .draw_series(LineSeries::new(pts.iter().copied(), style))
             .map_err(err)?;
         if text {
-            line.label(s.label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+            line.label(s.label.clone()).legend(line_key(colour));
         }
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
@@ -388,13 +369,7 @@ pub fn log_map_on<DB: DrawingBackend>(
         }
     }
     if text {
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     }
     root.present().map_err(err)
 }
@@ -637,8 +612,7 @@ fn draw_pareto<DB: DrawingBackend>(
             .draw_series(LineSeries::new(stairs, BLACK.stroke_width(1)))
             .map_err(err)?;
         if title.is_some() {
-            line.label("Pareto front")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+            line.label("Pareto front").legend(line_key(BLACK));
         }
         let mut seen: Vec<&str> = Vec::new();
         for m in &finite {
@@ -654,8 +628,7 @@ fn draw_pareto<DB: DrawingBackend>(
                 .map_err(err)?;
             if title.is_some() && !seen.contains(&m.series.as_str()) {
                 seen.push(&m.series);
-                dot.label(m.series.clone())
-                    .legend(move |(x, y)| Circle::new((x + 10, y), 5, c.filled()));
+                dot.label(m.series.clone()).legend(dot_key(c));
             }
         }
         if title.is_some() {
@@ -670,6 +643,34 @@ fn draw_pareto<DB: DrawingBackend>(
         }
     }
     root.present().map_err(err)
+}
+
+/// A legend's key for a line of `colour`.
+fn line_key<C: Color + Copy>(colour: C) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour)
+}
+
+/// A legend's key for a dot of `colour`.
+fn dot_key<C: Color + Copy>(colour: C) -> impl Fn((i32, i32)) -> Circle<(i32, i32), i32> {
+    move |(x, y)| Circle::new((x + 10, y), 5, colour.filled())
+}
+
+/// The legend's box, framed on a light ground, at `at`.
+fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    at: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(at)
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

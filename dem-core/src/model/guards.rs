@@ -3,7 +3,7 @@
 //! particle can physically reach (docs/PHYSICS.md, "Run-time guards").
 
 use super::{ModelWall, ParticleInit};
-use crate::backend::energy_scale;
+use crate::error::{Num, RunError};
 use crate::physics::geometry::WallElement;
 use crate::scene::{Limits, OnBreach, Region, Sink};
 use nalgebra::Vector3;
@@ -183,7 +183,7 @@ pub fn domain(
 
 /// The guards of a model: its domain, and the kinetic energy bound
 /// `SPEED_MARGIN^2` times the scene's energy, that is the energy scale of
-/// backend.rs (`energy_scale`) with the potential energy counted down to the
+/// `energy_scale` with the potential energy counted down to the
 /// lowest point a particle can reach (the domain's floor, or the lowest wall,
 /// sink or particle where the box is open below).
 pub fn guards(
@@ -278,5 +278,102 @@ pub fn guards(
         max_kinetic_energy: SPEED_MARGIN * SPEED_MARGIN * energy,
         energy,
         on_breach: limits.on_breach,
+    }
+}
+
+/// The energy scale of a scene, against which energy growth is judged:
+/// kinetic energy plus the weight of the particles over their height span and
+/// a few radii (so that a single resting particle still has a scale). Each
+/// item is (mass, potential energy, kinetic energy, radius).
+pub fn energy_scale(gravity: f64, particles: impl Iterator<Item = (f64, f64, f64, f64)>) -> f64 {
+    let (mut lo, mut hi, mut mass, mut kinetic, mut rmax) =
+        (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0, 0.0f64);
+    for (m, potential, ke, r) in particles {
+        let h = potential / m;
+        lo = lo.min(h);
+        hi = hi.max(h);
+        mass += m;
+        kinetic += ke;
+        rmax = rmax.max(r);
+    }
+    kinetic + mass * ((hi - lo).max(0.0) + gravity * 4.0 * rmax) + 1e-300
+}
+
+/// The guards' messages, worded once for every backend.
+impl RunError {
+    /// Particle `id` at `position` is outside `model`'s domain.
+    pub fn left_domain(
+        model: &super::Model,
+        time: f64,
+        step: u64,
+        id: u32,
+        position: [f64; 3],
+    ) -> Self {
+        let domain = &model.guards.domain;
+        let (axis, high) = domain.crossed(&position).unwrap_or((0, false));
+        let side = &domain.sides[axis][high as usize];
+        let name = ["x", "y", "z"][axis];
+        let sign = if high { "+" } else { "-" };
+        let cause = if side.bounded_by.starts_with("wall") {
+            format!(
+                "it tunnelled through {} (which bounds the domain there) or went past its edge: a step too coarse or a wall too soft lets a fast particle through, a gap lets it out",
+                side.bounded_by
+            )
+        } else {
+            format!("it passed {}", side.bounded_by)
+        };
+        RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {id} left the domain on the {sign}{name} side ({name} {} {:.4} m) at ({:.4}, {:.4}, {:.4}): {cause}",
+                if high { ">" } else { "<" },
+                Num(side.at),
+                Num(position[0]),
+                Num(position[1]),
+                Num(position[2])
+            ),
+            fix: format!(
+                "lower time_step (now {:e} s) or stiffen the wall; close the gap or put a sink where particles may leave; or set limits.domain to the box they may use",
+                model.time_step
+            ),
+        }
+    }
+
+    /// Particle `id` moves at `speed` (m/s) with mass `mass`, beyond what the
+    /// scene's energy allows.
+    pub fn too_fast(
+        model: &super::Model,
+        time: f64,
+        step: u64,
+        id: u32,
+        speed: f64,
+        mass: f64,
+    ) -> Self {
+        let g = &model.guards;
+        let bound = (2.0 * g.max_kinetic_energy / mass).sqrt();
+        let resolution = match &model.time_step_report {
+            Some(r) => format!(
+                "; the step resolves the contact of {} in {:.1} steps (t_c / {} = {:.2e} s is safe)",
+                r.governing.pair,
+                r.steps_per_contact,
+                super::time_step::CHOSEN_STEPS_PER_CONTACT,
+                r.governing.contact_time / super::time_step::CHOSEN_STEPS_PER_CONTACT
+            ),
+            None => String::new(),
+        };
+        RunError {
+            time,
+            step,
+            problem: format!(
+                "particle {id} moves at {speed:.3e} m/s, beyond {bound:.3e} m/s ({} sqrt(2 E / m) with the scene's energy E = {:.3e} J): the integration is creating energy, the step too coarse or a contact too stiff for it{resolution}",
+                SPEED_MARGIN,
+                g.energy
+            ),
+            fix: format!(
+                "lower time_step (now {:e} s), or leave it out to have it chosen; or soften the stiffness",
+                model.time_step
+            ),
+        }
     }
 }

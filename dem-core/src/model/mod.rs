@@ -13,10 +13,13 @@ pub mod guards;
 pub mod limits;
 mod plan;
 pub mod pour;
+mod settings;
 pub mod shapes;
 pub mod sizes;
+mod sources;
 pub mod time_step;
 pub mod units;
+pub mod wall_bands;
 pub mod wall_files;
 
 pub use checks::START_OVERLAP_TOLERANCE;
@@ -119,7 +122,7 @@ pub struct Model {
     /// scene names, or the earliest removed wall.
     pub gate: Option<Gate>,
     /// The wall whose load is banded by height (`output.wall_loads.pressure`).
-    pub wall_bands: Option<crate::wall_loads::Bands>,
+    pub wall_bands: Option<wall_bands::Bands>,
     /// When the run may end early because nothing moves (`ending.rs`).
     pub end_when_still: Option<StillRule>,
 }

@@ -28,12 +28,25 @@ impl fmt::Display for Choice {
 
 /// The choices of `model` (with its particles), in step order.
 pub fn plan(model: &Model) -> Vec<Choice> {
-    let choice = |what, chosen: String, why: &str| Choice {
+    let mut out = vec![shapes(model)];
+    out.extend(laws(model));
+    out.extend(walls(model));
+    out.extend(flows(model));
+    out.push(end(model));
+    out
+}
+
+fn choice(what: &'static str, chosen: String, why: &str) -> Choice {
+    Choice {
         what,
         chosen,
         why: why.to_string(),
-    };
-    let mut out = vec![shapes(model)];
+    }
+}
+
+/// The contact laws, the rotation and the integrator.
+fn laws(model: &Model) -> Vec<Choice> {
+    let mut out = Vec::new();
     out.push(match model.contact.normal {
         NormalModel::Linear => choice(
             "normal force",
@@ -108,6 +121,12 @@ pub fn plan(model: &Model) -> Vec<Choice> {
             "the scene asks for it; velocities half a step behind",
         ),
     });
+    out
+}
+
+/// The walls, and the gate the discharge figures count from.
+fn walls(model: &Model) -> Vec<Choice> {
+    let mut out = Vec::new();
     let gates: Vec<String> = model
         .walls
         .iter()
@@ -152,6 +171,12 @@ pub fn plan(model: &Model) -> Vec<Choice> {
             &format!("{why}: t50, t90, the kinetic energy at the gate and the flow-pattern tags count from it"),
         ));
     }
+    out
+}
+
+/// What leaves (sinks) and what enters (a pour).
+fn flows(model: &Model) -> Vec<Choice> {
+    let mut out = Vec::new();
     out.push(choice(
         "sinks",
         format!("{}", model.sinks.len()),
@@ -177,6 +202,11 @@ pub fn plan(model: &Model) -> Vec<Choice> {
             "each enters when due and its place is clear, else waits with those after it",
         ));
     }
+    out
+}
+
+/// When the run ends.
+fn end(model: &Model) -> Choice {
     let still = match &model.end_when_still {
         Some(r) => format!(
             ", or once every particle is slower than {:.2e} m/s for {} s{}",
@@ -190,12 +220,11 @@ pub fn plan(model: &Model) -> Vec<Choice> {
         ),
         None => String::new(),
     };
-    out.push(choice(
+    choice(
         "end",
         format!("at {} s", crate::error::Secs(model.end_time)),
         &format!("or when every particle has left{still}"),
-    ));
-    out
+    )
 }
 
 fn shapes(model: &Model) -> Choice {

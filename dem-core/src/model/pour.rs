@@ -53,6 +53,17 @@ pub fn batches(
     end_time: f64,
 ) -> Result<Vec<Batch>, SceneError> {
     check_region(place, spec.region)?;
+    check_times(place, spec, end_time)?;
+    let window = spec.end - spec.start;
+    let (total, expected) = amount(place, spec, classes, window)?;
+    let interval = interval_of(place, spec, gravity)?;
+    let cuts = cuts_of(place, window, interval)?;
+    check_room(place, spec, classes, expected, cuts)?;
+    draw(place, spec, classes, walls, total, cuts)
+}
+
+/// The pour's start, end and velocity.
+fn check_times(place: &str, spec: &PourSpec, end_time: f64) -> Result<(), SceneError> {
     if !(spec.start.is_finite() && spec.start >= 0.0 && spec.start < end_time) {
         return Err(bad(
             place,
@@ -81,7 +92,16 @@ pub fn batches(
             "give three finite numbers in m/s",
         ));
     }
-    let window = spec.end - spec.start;
+    Ok(())
+}
+
+/// The mass (or count) poured over the window, and the particles expected.
+fn amount(
+    place: &str,
+    spec: &PourSpec,
+    classes: &Classes,
+    window: f64,
+) -> Result<(f64, f64), SceneError> {
     let total = match spec.rate {
         PourRate::MassRate(q) => {
             if !(q.is_finite() && q > 0.0) {
@@ -118,6 +138,12 @@ pub fn batches(
             "lower the rate or shorten the window",
         ));
     }
+    Ok((total, expected))
+}
+
+/// The time between batches: the scene's, or the time a particle takes to
+/// fall out of the region.
+fn interval_of(place: &str, spec: &PourSpec, gravity: &Vector3<f64>) -> Result<f64, SceneError> {
     let interval = match spec.interval {
         Some(i) => {
             if !(i.is_finite() && i > 0.0) {
@@ -139,6 +165,11 @@ pub fn batches(
             )
         })?,
     };
+    Ok(interval)
+}
+
+/// The number of batches the window is cut into.
+fn cuts_of(place: &str, window: f64, interval: f64) -> Result<usize, SceneError> {
     let cuts = (window / interval - 1e-9).ceil().max(1.0);
     if cuts > MAX_BATCHES as f64 {
         return Err(bad(
@@ -148,8 +179,18 @@ pub fn batches(
             "give a longer interval",
         ));
     }
-    let cuts = cuts as usize;
-    let spacing = window / cuts as f64;
+    Ok(cuts as usize)
+}
+
+/// Whether the expected particles fit the machine's memory, and a batch the
+/// region, refused before any is drawn.
+fn check_room(
+    place: &str,
+    spec: &PourSpec,
+    classes: &Classes,
+    expected: f64,
+    cuts: usize,
+) -> Result<(), SceneError> {
     if let Some(available) = limits::available_memory() {
         if expected * limits::BYTES_PER_PARTICLE as f64 > available as f64 {
             return Err(bad(
@@ -187,8 +228,27 @@ pub fn batches(
             "enlarge the region, lower the rate, or give a shorter interval",
         ));
     }
+    limits::check_region_scale(
+        place,
+        &classes.places[0],
+        classes.max_radius(),
+        spec.region,
+        None,
+    )
+}
+
+/// The batches drawn: each batch's classes until the pour has reached its
+/// share, then their places at random in the region.
+fn draw(
+    place: &str,
+    spec: &PourSpec,
+    classes: &Classes,
+    walls: &[WallElement<f64>],
+    total: f64,
+    cuts: usize,
+) -> Result<Vec<Batch>, SceneError> {
+    let spacing = (spec.end - spec.start) / cuts as f64;
     let r_max = classes.max_radius();
-    limits::check_region_scale(place, &classes.places[0], r_max, spec.region, None)?;
     let volume: f64 = (0..3)
         .map(|k| spec.region.max[k] - spec.region.min[k])
         .product();

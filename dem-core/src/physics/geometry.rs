@@ -178,6 +178,21 @@ pub fn point_on_polygon<R: Real>(
     (q - c).norm_squared() <= tol * tol
 }
 
+/// Where a wall element's local frame sits: the mean of its vertices (a
+/// polygon) or its point (a plane). Its geometry is held relative to this, and
+/// a particle's position relative to it is taken as a difference of
+/// positions, so a contact is resolved at the spacing of the particle's
+/// distance from it (at most the element's size), not of |x|.
+pub fn element_origin(element: &WallElement<f64>) -> [f64; 3] {
+    match element {
+        WallElement::Plane { point, .. } => (*point).into(),
+        WallElement::Polygon { vertices, .. } => {
+            let sum: Vector3<f64> = vertices.iter().sum();
+            (sum / vertices.len().max(1) as f64).into()
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -41,6 +41,25 @@ pub struct Material {
     pub rolling_friction: f64,
 }
 
+impl Material {
+    /// The lab hopper's bead, named "bead" (docs/reference/lab-hopper.md):
+    /// 1600 kg/m^3, K_n = 3.2e5 N/m, with the restitution `e` and the friction
+    /// `mu` against particles and walls alike, no rolling friction. The
+    /// scenes built in code (tests, benches, the suite) start from it.
+    pub fn bead(e: f64, mu: f64) -> Material {
+        Material {
+            name: "bead".into(),
+            density: 1600.0,
+            restitution: e,
+            friction: mu,
+            wall_friction: mu,
+            stiffness: Stiffness::Normal(3.2e5),
+            wall_stiffness: None,
+            rolling_friction: 0.0,
+        }
+    }
+}
+
 /// The normal spring of a pair, before the pair's effective mass is known.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PairStiffness {

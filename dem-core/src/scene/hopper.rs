@@ -1,4 +1,4 @@
-//! The lab slot hopper of the seed paper (shared/reference/lab-hopper.md),
+//! The lab slot hopper of the seed paper (docs/reference/lab-hopper.md),
 //! built from a few numbers: a wedge hopper of given width, depth and outlet,
 //! half-angle beta from the vertical (90 deg is a flat floor), a gate under
 //! the outlet that is removed at a set time, and a sink below it.
@@ -200,7 +200,7 @@ mod tests {
 
     #[test]
     fn floor_rise_matches_the_lab_hopper() {
-        // lab-hopper.md: 2.89 cm for beta = 60, 8.7 cm for 30, flat for 90.
+        // docs/reference/lab-hopper.md: 2.89 cm for beta = 60, 8.7 cm for 30, flat for 90.
         assert!((spec(60.0).floor_rise() - 0.0289).abs() < 1e-4);
         assert!((spec(30.0).floor_rise() - 0.0866).abs() < 1e-4);
         assert_eq!(spec(90.0).floor_rise(), 0.0);

@@ -13,11 +13,9 @@
 //! That is the angular momentum balance of the contact; it needs no contact
 //! point. The torque about another point p is T_o - p × F_wall.
 
-pub mod bands;
-
+pub use crate::model::wall_bands::{BandLoad, Bands};
 use crate::model::ModelWall;
 use crate::physics::geometry::WallElement;
-pub use bands::{BandLoad, Bands};
 
 /// One wall contact of a particle at the last force evaluation: the element
 /// (an index into all walls' elements, in model order), and the contact's

@@ -18,17 +18,11 @@ pub fn mass() -> f64 {
     RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
 }
 
+/// The lab bead (`RHO`, `K`) of restitution `e` and friction `mu`.
 pub fn material(e: f64, mu: f64) -> Material {
-    Material {
-        name: "bead".into(),
-        density: RHO,
-        restitution: e,
-        friction: mu,
-        wall_friction: mu,
-        stiffness: Stiffness::Normal(K),
-        wall_stiffness: None,
-        rolling_friction: 0.0,
-    }
+    let m = Material::bead(e, mu);
+    assert_eq!((m.density, m.stiffness), (RHO, Stiffness::Normal(K)));
+    m
 }
 
 pub fn sphere(p: [f64; 3], v: [f64; 3], w: [f64; 3]) -> ParticleSource {

@@ -1,4 +1,4 @@
-// Moving walls in the walls stage: the twin of dem-cpu/src/wall_motion.rs.
+// Moving walls in the walls stage: the twin of dem-cpu/src/moving_walls.rs.
 // A moving wall's elements stay where they are at t = 0 (its frame); each
 // step the particle is taken into the frame of the element's wall for the
 // element tests, the contact is brought back to the world, and the contact

@@ -1,7 +1,7 @@
 // A moving wall's pose and what it does to points, directions and
 // orientations: the twin of dem-core/src/physics/wall_motion.rs (`WallPose`:
 // to_frame, point_to_world, vector_to_world, velocity_at) and of the frame
-// change of dem-cpu/src/wall_motion.rs (a polyhedron's orientation in the
+// change of dem-cpu/src/moving_walls.rs (a polyhedron's orientation in the
 // wall's frame, a contact brought back to the world). The pose itself is not
 // computed here: the host evaluates dem-core's `WallMotion::pose_in` at each
 // step's time in f64, as the CPU does, and writes it into the pose table

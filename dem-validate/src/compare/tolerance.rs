@@ -11,10 +11,10 @@
 
 use dem_core::model::{Model, ParticleInit};
 use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::geometry::element_origin;
 use dem_core::physics::geometry::WallElement;
 use dem_core::physics::material::damping_coefficient;
 use dem_core::physics::narrow_phase::{contact, wall_contact};
-use dem_core::position::element_origin;
 use dem_core::State;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -417,7 +417,7 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
             .filter(|w| w.removed_at.is_none_or(|t| time < t))
         {
             for e in &w.elements {
-                // The element's frame (dem-core `position::element_origin`); a
+                // The element's frame (dem-core `physics::geometry::element_origin`); a
                 // moving wall's frame is reached through world coordinates: the
                 // rounded position (|x|), the f32 transform R^T (x - shift) (its
                 // sums and the rotation's own rounding, over |x - shift|, which

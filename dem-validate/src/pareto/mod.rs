@@ -12,6 +12,7 @@ mod front;
 mod hopper;
 mod impacts;
 mod plan;
+mod references;
 mod report;
 
 use crate::{Failure, Precision};
@@ -113,7 +114,7 @@ pub fn pareto(args: ParetoArgs) -> Result<(), Failure> {
             on_front: false,
         });
     }
-    let references = plan::references(&plan, &mut points)?;
+    let references = references::references(&plan, &mut points)?;
     for q in Question::ALL {
         let idx: Vec<usize> = (0..points.len())
             .filter(|&i| points[i].setting.question == q && points[i].setting.plotted())

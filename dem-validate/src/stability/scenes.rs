@@ -15,7 +15,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 pub const R: f64 = 0.004;
 pub const RHO: f64 = 1600.0;
 pub const K: f64 = 3.2e5;
-/// The dodecahedron's circumradius: the lab particle's (shared/reference/lab-hopper.md).
+/// The dodecahedron's circumradius: the lab particle's (docs/reference/lab-hopper.md).
 pub const DODECA_R: f64 = 4.95e-3;
 
 /// The particle shapes of the map.
@@ -85,17 +85,11 @@ impl Body {
     }
 }
 
+/// The lab bead (`RHO`, `K`) of restitution `e` and friction `mu`.
 pub fn material(e: f64, mu: f64) -> Material {
-    Material {
-        name: "bead".into(),
-        density: RHO,
-        restitution: e,
-        friction: mu,
-        wall_friction: mu,
-        stiffness: Stiffness::Normal(K),
-        wall_stiffness: None,
-        rolling_friction: 0.0,
-    }
+    let m = Material::bead(e, mu);
+    assert_eq!((m.density, m.stiffness), (RHO, Stiffness::Normal(K)));
+    m
 }
 
 pub fn particle(body: Body, p: [f64; 3], v: [f64; 3], q: UnitQuaternion<f64>) -> ParticleSource {

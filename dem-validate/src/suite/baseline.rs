@@ -8,7 +8,7 @@
 //! study gives the figure (for figures without a spread of their own: the
 //! verification headlines, Beverloo series of one packing each).
 
-use super::report::{Check, Section};
+use super::section::{check_table, Check, Section};
 use crate::Failure;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -165,7 +165,7 @@ pub fn check(
     );
     if !failed.is_empty() {
         md.push('\n');
-        md.push_str(&super::report::check_table(
+        md.push_str(&check_table(
             &failed.into_iter().cloned().collect::<Vec<_>>(),
         ));
     }

@@ -1,6 +1,6 @@
 //! Section 4 of the report: Beverloo's law for flat-bottomed containers
-//! (docs: shared/reference/verification.md, "Hopper discharge") and the
-//! LIGGGHTS silo of shared/anchors/liggghts (RESULTS.md, section 1).
+//! (docs/reference/closed-forms.md, "Hopper discharge") and the
+//! LIGGGHTS silo of docs/reference/peer-codes.md (section 1).
 //!
 //! 1. A quasi-2D box with a slot across its whole depth, several slot widths:
 //!    W = C' rho_b L sqrt(g) (D - k d)^(3/2), and the free exponent against 3/2.
@@ -44,11 +44,11 @@ const RHO: f64 = 1150.0;
 const G: f64 = 9.81;
 /// The LIGGGHTS silo scene, relative to the repository root.
 const SILO_FILE: &str = "data/scenes/liggghts-silo.ron";
-/// The LIGGGHTS discharge curve (copied from shared/anchors/liggghts).
+/// The LIGGGHTS discharge curve (copied from the runs of docs/reference/peer-codes.md, section 1).
 const SILO_CURVE: &str = "data/reference/liggghts-silo-discharge.csv";
-/// LIGGGHTS insertion seeds of RESULTS.md section 1 (s1, s2, s3).
+/// LIGGGHTS insertion seeds of docs/reference/peer-codes.md section 1 (s1, s2, s3).
 const LIGGGHTS_SEEDS: [u64; 3] = [15485863, 49979687, 67867967];
-/// RESULTS.md section 1: rate over 10-70 % discharged, p/s, per seed.
+/// docs/reference/peer-codes.md section 1: rate over 10-70 % discharged, p/s, per seed.
 const LIGGGHTS_RATES: [f64; 3] = [620.5, 583.8, 582.8];
 const LIGGGHTS_T50: [f64; 3] = [1.64, 1.70, 1.71];
 const LIGGGHTS_T90: [f64; 3] = [3.02, 3.15, 3.18];
@@ -64,7 +64,7 @@ const MODEL_ALLOWANCE: f64 = 0.05;
 /// A sum of times without its last-bit noise (the scene text stays tidy).
 /// The baseline's smallest tolerance of a Beverloo rate, relative: three times
 /// the run-to-run spread of one silo run measured over LIGGGHTS' three seeds
-/// (22 / 596 p/s = 3.7 %, RESULTS.md section 1). The series run one packing per
+/// (22 / 596 p/s = 3.7 %, docs/reference/peer-codes.md section 1). The series run one packing per
 /// size, so they have no spread of their own.
 const RUN_TO_RUN_FLOOR: f64 = 3.0 * 22.0 / 596.0;
 
@@ -1146,7 +1146,7 @@ fn heights(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
             "Shallowest ({:.1} widths) against deepest ({:.1} widths): {:.4} against {:.4} kg/s \
              ({:+.1} %), reported. The deep fills are compared within 3 combined standard errors \
              of their means; a run's standard error is its packings' spread, at least the \
-             LIGGGHTS seeds' 3.7 % of one run (22 / 596 p/s, RESULTS.md section 1), over \
+             LIGGGHTS seeds' 3.7 % of one run (22 / 596 p/s, docs/reference/peer-codes.md section 1), over \
              sqrt(packings).\n",
             s.0,
             d.0,
@@ -1180,8 +1180,9 @@ fn read_curve() -> Result<Vec<(f64, Vec<f64>)>, Failure> {
             Ok(v) if v.len() >= 4 => out.push((v[0], v[1..4].to_vec())),
             _ => {
                 return Err(Failure::BadInput(format!(
-                    "{SILO_CURVE}: line {} is not t, three fractions, ...\n  fix: copy it again \
-                     from shared/anchors/liggghts/discharge_curve.csv",
+                    "{SILO_CURVE}: line {} is not t, three fractions, ...\n  fix: restore it from \
+                     the repository (git checkout -- {SILO_CURVE}): LIGGGHTS' curve of \
+                     docs/reference/peer-codes.md section 1",
                     k + 1
                 )))
             }
@@ -1281,7 +1282,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
     let _ = writeln!(
         body,
         "| **LIGGGHTS 3.8** (3 seeds) | **{lm:.0} +- {lsd:.0}** | {} | {} | {} | | 0.189-0.192 | \
-         RESULTS.md section 1 |",
+         docs/reference/peer-codes.md section 1 |",
         range(&LIGGGHTS_T50),
         range(&LIGGGHTS_T90),
         range(&LIGGGHTS_LEFT).replace(".00", "")
@@ -1404,7 +1405,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
     let _ = writeln!(
         body,
         "Chart: [{file}]({file}): our discharged fraction against time after the plug's \
-         removal, and LIGGGHTS' three seeds (`{SILO_CURVE}`, copied from shared/anchors/liggghts).\n"
+         removal, and LIGGGHTS' three seeds (`{SILO_CURVE}`, copied from the LIGGGHTS runs of docs/reference/peer-codes.md section 1).\n"
     );
     Ok(SeriesOut {
         body,
@@ -1416,7 +1417,7 @@ fn silo(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Failure> {
 fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
     let p = plan(ctx);
     let mut body = String::from(
-        "Beverloo's law for flat-bottomed containers (shared/reference/verification.md, \
+        "Beverloo's law for flat-bottomed containers (docs/reference/closed-forms.md, \
          \"Hopper discharge\"): the rate grows as (D - k d)^(3/2) for a long slot and \
          (D - k d)^(5/2) for an orifice, and does not depend on the fill height once the fill \
          is deep. Spheres throughout: d = 1 cm, 1150 kg/m^3, e = 0.4, mu 0.35 (particles) / \
@@ -1438,7 +1439,7 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
         ),
         ("### 4.3 Fill height", heights(ctx, &p, runs)?),
         (
-            "### 4.4 The LIGGGHTS silo (RESULTS.md section 1)",
+            "### 4.4 The LIGGGHTS silo (docs/reference/peer-codes.md section 1)",
             silo(ctx, &p, runs)?,
         ),
     ];
@@ -1447,7 +1448,7 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
         checks.extend(part.checks);
         metrics.extend(part.metrics);
     }
-    body.push_str(&super::report::check_table(&checks));
+    body.push_str(&super::section::check_table(&checks));
     Ok(Section {
         title: "4. Beverloo's law and the LIGGGHTS silo".into(),
         body,

@@ -1,4 +1,4 @@
-//! The lab hopper study of the seed paper (shared/reference/lab-hopper.md):
+//! The lab hopper study of the seed paper (docs/reference/lab-hopper.md):
 //! half-angles 30, 60 and 90 degrees; dodecahedra, beads of the same mass, and
 //! spheres of the dodecahedra's volume and material; several independently
 //! generated packings per case. The main study runs the paper's model values
@@ -443,7 +443,7 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
     let mut metrics = Vec::new();
     let _ = writeln!(
         body,
-        "The lab slot hopper of the seed paper (shared/reference/lab-hopper.md): half-angles 30, 60 \
+        "The lab slot hopper of the seed paper (docs/reference/lab-hopper.md): half-angles 30, 60 \
          and 90 degrees; {} packing(s) per case, each an independently generated fill (the \
          fill seed changes the lattice jitter, the initial orientations and speeds). Main study: \
          the paper's model values (e = 0.4, mu = 0.35 between particles, 0.30 on the walls); the \
@@ -572,7 +572,7 @@ fn analyse(ctx: &Ctx, runs: &Runs) -> Result<Section, Failure> {
     let _ = writeln!(
         body,
         "\n### Checks\n\n{}",
-        super::report::check_table(&checks)
+        super::section::check_table(&checks)
     );
     Ok(Section {
         title: "The lab hopper study".into(),

@@ -12,11 +12,12 @@ mod cases;
 pub(crate) mod flow_pattern;
 mod hopper;
 mod report;
+mod section;
 pub mod stats;
 mod verification;
 
 pub use cases::{Case, Finished, Runs};
-pub use report::{Check, Metric, Section};
+pub use section::{Check, Metric, Section};
 
 use crate::Failure;
 use clap::Args;

@@ -1,6 +1,6 @@
 //! Section 1 of the report: small scenes run in-process on the CPU backend
 //! (f64, one thread) against the textbook closed forms of
-//! shared/reference/verification.md. Every expected value is the closed form,
+//! docs/reference/closed-forms.md. Every expected value is the closed form,
 //! computed from the scene's coefficients alone; every tolerance follows from
 //! the numerics (the step against the contact time, the lever arm's overlap,
 //! f64 rounding) and is stated in the section's text.
@@ -25,6 +25,13 @@ pub struct Verification;
 const R: f64 = 0.004;
 const RHO: f64 = 1600.0;
 const K: f64 = 3.2e5;
+
+/// The lab bead, whose density and stiffness the closed forms here use.
+fn bead(e: f64, mu: f64) -> Material {
+    let m = Material::bead(e, mu);
+    assert_eq!((m.density, m.stiffness), (RHO, Stiffness::Normal(K)));
+    m
+}
 const G: f64 = 9.81;
 const LAWS: [NormalModel; 2] = [NormalModel::Linear, NormalModel::ClampedLinear];
 
@@ -61,16 +68,7 @@ impl Bed {
         Self {
             dt,
             gravity: [0.0; 3],
-            material: Material {
-                name: "bead".into(),
-                density: RHO,
-                restitution: e,
-                friction: mu,
-                wall_friction: mu,
-                stiffness: Stiffness::Normal(K),
-                wall_stiffness: None,
-                rolling_friction: 0.0,
-            },
+            material: bead(e, mu),
             particles: vec![],
             walls: vec![],
             normal: NormalModel::Linear,
@@ -903,7 +901,7 @@ fn bounces(t: &mut Table, metrics: &mut Vec<Metric>) -> Result<(), Failure> {
 fn markdown(t: &Table) -> String {
     let mut s = String::from(
         "Small scenes run in-process (CPU backend, f64, one thread) against the textbook closed \
-         forms of `shared/reference/verification.md`. The expected value is always the closed \
+         forms of `docs/reference/closed-forms.md`. The expected value is always the closed \
          form, from the scene's coefficients; the tolerance of each row follows from the \
          numerics, as said below the table. Rows marked *reported* are not asserted: they show \
          where the model differs from the textbook, and why.\n\n\

@@ -5,7 +5,7 @@
 //! travel half the skin between rebuilds, the particles the other half).
 //! Fixed walls take none of this: their pose is `None`.
 
-use crate::forces::{Gathered, Laws, SpringSwap, WALL_KEY};
+use crate::contact_state::{Gathered, Laws, SpringSwap, WALL_KEY};
 use crate::particles::Particle;
 use crate::walls::{law_centre, to_law_frame, WallTouch, Walls};
 use crate::CpuBackend;

@@ -9,8 +9,8 @@
 //! wall inclined at beta from the vertical they differ by r sin(beta), less
 //! than a band when a band is wider than a particle (docs/OUTPUT.md).
 
+use super::ModelWall;
 use crate::error::SceneError;
-use crate::model::ModelWall;
 use crate::physics::geometry::{polygon_normal, WallElement};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
