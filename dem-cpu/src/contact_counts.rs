@@ -8,7 +8,7 @@ use crate::checks::Deepest;
 use crate::contact_state::{Gathered, SpringSwap};
 use crate::forces::pair_contact;
 use crate::walls::add_walls;
-use crate::walls::Scratch;
+use crate::walls::{Pass, Scratch};
 use crate::CpuBackend;
 use dem_core::real::Real;
 use nalgebra::Vector3;
@@ -19,14 +19,14 @@ impl<R: Real> CpuBackend<R> {
     /// counted at both particles) plus its wall contacts, at the positions and
     /// time of the last force evaluation.
     pub(crate) fn contact_counts(&self) -> Vec<u32> {
-        let (particles, lists, walls, laws, shapes) = (
-            &self.particles,
-            &self.lists,
-            &self.walls,
-            &self.laws,
-            &self.shapes,
-        );
-        let time = self.time();
+        let (particles, lists, laws, shapes) =
+            (&self.particles, &self.lists, &self.laws, &self.shapes);
+        let pass = Pass {
+            walls: &self.walls,
+            laws,
+            shapes,
+            time: self.time(),
+        };
         self.pool.install(|| {
             (0..particles.len())
                 .into_par_iter()
@@ -62,10 +62,7 @@ impl<R: Real> CpuBackend<R> {
                         &mut sum,
                         me,
                         lists.walls.of(i),
-                        walls,
-                        laws,
-                        shapes,
-                        time,
+                        &pass,
                         swap.as_mut(),
                         scratch,
                     );

@@ -9,7 +9,7 @@ use crate::neighbours::NeighbourList;
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
-use crate::walls::{Scratch, Walls};
+use crate::walls::{Pass, Scratch};
 use crate::CpuBackend;
 use dem_core::physics::contact_law::{
     contact_force, effective_mass, normal_contact_force, sphere_sphere, ContactForce,
@@ -23,19 +23,16 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 /// Sums the forces and torques on particle `i` at `time`.
-#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn gather<R: Real>(
     i: usize,
     particles: &[Particle<R>],
     lists: &NeighbourList<R>,
-    walls: &Walls<R>,
-    laws: &Laws<R>,
-    shapes: &Shapes<R>,
-    time: f64,
+    pass: &Pass<R>,
     mut springs: Option<&mut Springs<R>>,
     scratch: &mut Scratch<R>,
 ) -> Gathered<R> {
+    let (laws, shapes) = (pass.laws, pass.shapes);
     let me = &particles[i];
     let mut swap = springs.as_deref_mut().map(SpringSwap::take);
     let mut sum = Gathered {
@@ -77,10 +74,7 @@ pub fn gather<R: Real>(
         &mut sum,
         me,
         lists.walls.of(i),
-        walls,
-        laws,
-        shapes,
-        time,
+        pass,
         swap.as_mut(),
         scratch,
     );
@@ -166,17 +160,15 @@ impl<R: Real> CpuBackend<R> {
         }
         let time = self.time();
         self.walls.place(time);
-        let (particles, lists, walls, laws, shapes) = (
-            &self.particles,
-            &self.lists,
-            &self.walls,
-            &self.laws,
-            &self.shapes,
-        );
+        let (particles, lists) = (&self.particles, &self.lists);
+        let pass = Pass {
+            walls: &self.walls,
+            laws: &self.laws,
+            shapes: &self.shapes,
+            time,
+        };
         let gather = |scratch: &mut Scratch<R>, i, springs: Option<&mut Springs<R>>| {
-            gather(
-                i, particles, lists, walls, laws, shapes, time, springs, scratch,
-            )
+            gather(i, particles, lists, &pass, springs, scratch)
         };
         let forces = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
         let springs = self.springs.as_mut();
@@ -222,20 +214,19 @@ impl<R: Real> CpuBackend<R> {
         let time = self.time();
         self.walls.place(time);
         let pairs = self.pairs.as_mut().expect("pair-once mode");
-        let (particles, lists, walls, laws, shapes) = (
-            &self.particles,
-            &self.lists,
-            &self.walls,
-            &self.laws,
-            &self.shapes,
-        );
+        let (particles, lists, laws, shapes) =
+            (&self.particles, &self.lists, &self.laws, &self.shapes);
         let (pair_contacts, pair_deepest) = self
             .pool
             .install(|| pairs.evaluate(particles, laws, shapes));
         let pairs = &*pairs;
-        let sum = |scratch: &mut Scratch<R>, i| {
-            pairs.sum(i, particles, lists, walls, laws, shapes, time, scratch)
+        let pass = Pass {
+            walls: &self.walls,
+            laws,
+            shapes,
+            time,
         };
+        let sum = |scratch: &mut Scratch<R>, i| pairs.sum(i, particles, lists, &pass, scratch);
         let forces = self.force.par_iter_mut().zip(self.torque.par_iter_mut());
         let (wall_contacts, wall_deepest) = self.pool.install(|| match &mut self.wall_hits {
             None => each_particle(forces, None, |scratch, i, (f, t), _| {

@@ -16,8 +16,7 @@ use crate::neighbours::NeighbourList;
 use crate::particles::Particle;
 use crate::shapes::Shapes;
 use crate::walls::add_walls;
-use crate::walls::Scratch;
-use crate::walls::Walls;
+use crate::walls::{Pass, Scratch};
 use dem_core::physics::polyhedron_contact::SatHint;
 use dem_core::real::Real;
 use nalgebra::Vector3;
@@ -167,18 +166,15 @@ impl<R: Real> PairBuffer<R> {
 
     /// Pass 2 for particle i: gravity, then its row in order, then its walls,
     /// exactly as `forces::gather` adds them.
-    #[allow(clippy::too_many_arguments)]
     pub fn sum(
         &self,
         i: usize,
         particles: &[Particle<R>],
         lists: &NeighbourList<R>,
-        walls: &Walls<R>,
-        laws: &Laws<R>,
-        shapes: &Shapes<R>,
-        time: f64,
+        pass: &Pass<R>,
         scratch: &mut Scratch<R>,
     ) -> Gathered<R> {
+        let laws = pass.laws;
         let me = &particles[i];
         let mut sum = Gathered {
             force: laws.gravity * me.mass,
@@ -201,17 +197,7 @@ impl<R: Real> PairBuffer<R> {
             }
         }
         // Pair contacts and the deepest pair overlap come from `evaluate`.
-        add_walls(
-            &mut sum,
-            me,
-            lists.walls.of(i),
-            walls,
-            laws,
-            shapes,
-            time,
-            None,
-            scratch,
-        );
+        add_walls(&mut sum, me, lists.walls.of(i), pass, None, scratch);
         sum
     }
 }

@@ -351,40 +351,39 @@ fn convert<R: Real>(e: &WallElement<f64>, origin: &[f64; 3]) -> WallElement<R> {
     }
 }
 
+/// What a force pass reads for every particle besides the particle itself:
+/// the walls, the scene's law coefficients, the shapes and the step's time.
+/// The gather, the pair-once sum and the contact count each make it once.
+#[derive(Clone, Copy)]
+pub struct Pass<'a, R: Real> {
+    pub walls: &'a Walls<R>,
+    pub laws: &'a Laws<R>,
+    pub shapes: &'a Shapes<R>,
+    pub time: f64,
+}
+
 /// Adds particle `me`'s wall contacts to `sum`, one by one after its particle
 /// contacts (the gather and the pair-once sum both call this, so the two add
 /// the same numbers in the same order).
-#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn add_walls<R: Real>(
     sum: &mut Gathered<R>,
     me: &Particle<R>,
     near: &[u32],
-    walls: &Walls<R>,
-    laws: &Laws<R>,
-    shapes: &Shapes<R>,
-    time: f64,
+    pass: &Pass<R>,
     mut swap: Option<&mut SpringSwap<R>>,
     scratch: &mut Scratch<R>,
 ) {
     scratch.hits.clear();
     if !me.is_sphere() {
-        return add_polyhedron_walls(sum, me, near, walls, laws, shapes, time, swap, scratch);
+        return add_polyhedron_walls(sum, me, near, pass, swap, scratch);
     }
     let touches = &mut scratch.touches;
-    walls.contacts(&me.pos, me.radius, near, time, touches);
+    pass.walls
+        .contacts(&me.pos, me.radius, near, pass.time, touches);
     for t in touches.iter() {
         let hits = &mut scratch.hits;
-        add_wall_contact(
-            sum,
-            me,
-            t.element,
-            &t.geo,
-            walls,
-            laws,
-            swap.as_deref_mut(),
-            hits,
-        );
+        add_wall_contact(sum, me, t.element, &t.geo, pass, swap.as_deref_mut(), hits);
     }
 }
 
@@ -393,19 +392,21 @@ pub fn add_walls<R: Real>(
 /// with the same normal: the two pieces are one contact, merged (deepest
 /// overlap, depth-weighted point over all the pieces' points), so the
 /// particle does not feel its weight twice (docs/PHYSICS.md, "Polyhedra").
-#[allow(clippy::too_many_arguments)]
 #[inline(never)]
 fn add_polyhedron_walls<R: Real>(
     sum: &mut Gathered<R>,
     me: &Particle<R>,
     near: &[u32],
-    walls: &Walls<R>,
-    laws: &Laws<R>,
-    shapes: &Shapes<R>,
-    time: f64,
+    pass: &Pass<R>,
     mut swap: Option<&mut SpringSwap<R>>,
     scratch: &mut Scratch<R>,
 ) {
+    let Pass {
+        walls,
+        shapes,
+        time,
+        ..
+    } = *pass;
     let merged = &mut scratch.manifolds;
     merged.clear();
     // Normals closer than this (about 0.08 degrees) are the same plane.
@@ -443,16 +444,7 @@ fn add_polyhedron_walls<R: Real>(
     }
     for (e, m) in merged.iter() {
         let hits = &mut scratch.hits;
-        add_wall_contact(
-            sum,
-            me,
-            *e,
-            &m.geometry(),
-            walls,
-            laws,
-            swap.as_deref_mut(),
-            hits,
-        );
+        add_wall_contact(sum, me, *e, &m.geometry(), pass, swap.as_deref_mut(), hits);
     }
 }
 
@@ -461,18 +453,17 @@ fn add_polyhedron_walls<R: Real>(
 /// A scene with wall materials, moving walls or wall loads takes `add_special_contact`
 /// (moving_walls.rs: the pair's law and the particle's velocity relative to the
 /// wall's surface); without them, today's law, after a predictable branch.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn add_wall_contact<R: Real>(
     sum: &mut Gathered<R>,
     me: &Particle<R>,
     element: u32,
     geo: &ContactGeometry<R>,
-    walls: &Walls<R>,
-    laws: &Laws<R>,
+    pass: &Pass<R>,
     swap: Option<&mut SpringSwap<R>>,
     hits: &mut Vec<WallHit>,
 ) {
+    let (walls, laws) = (pass.walls, pass.laws);
     if walls.special {
         return walls.add_special_contact(sum, me, element, geo, laws, swap, hits);
     }
