@@ -86,11 +86,11 @@ impl SceneError {
 
 impl fmt::Display for SceneError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{}: {}: {}\n  fix: {}",
-            self.file, self.place, self.problem, self.fix
-        )
+        // An error of no file (a folder, a scene built in code) starts at its place.
+        if !self.file.is_empty() {
+            write!(f, "{}: ", self.file)?;
+        }
+        write!(f, "{}: {}\n  fix: {}", self.place, self.problem, self.fix)
     }
 }
 
@@ -262,5 +262,25 @@ impl fmt::Display for RunWarning {
             "warning at t = {:.6} s (step {}): {} (the run goes on: limits.on_breach is Warn; recorded once)\n  fix: {}",
             self.time, self.step, self.problem, self.fix
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scene_error_names_its_file_only_when_it_has_one() {
+        let e = SceneError::new("out/x", "holds no checkpoint", "give a run's folder");
+        assert_eq!(
+            e.to_string(),
+            "out/x: holds no checkpoint\n  fix: give a run's folder"
+        );
+        let e = e.in_file("a.ron");
+        assert!(
+            e.to_string()
+                .starts_with("a.ron: out/x: holds no checkpoint"),
+            "{e}"
+        );
     }
 }

@@ -1,5 +1,5 @@
 //! The GPU backend: the model's particles, walls and coefficients in device
-//! buffers (upload.rs), and the step loop as a table of compute dispatches
+//! buffers (upload/), and the step loop as a table of compute dispatches
 //! (encode.rs) that never leaves the device. The host reads back only a
 //! 32-byte status between batches of steps (to stop on runaway numerics, as
 //! the CPU backend does), the energy sums every `ENERGY_CHECK_EVERY` steps,

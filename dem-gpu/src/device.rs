@@ -162,6 +162,12 @@ impl Gpu {
         }
     }
 
+    /// Whether the adapter is a software device on the CPU (Mesa's llvmpipe):
+    /// right for tests, far slower than the CPU backend for runs.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
     /// One line naming the adapter, for reports.
     pub fn describe(&self) -> String {
         format!(

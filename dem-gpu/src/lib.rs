@@ -21,8 +21,9 @@
 //! twins, each the WGSL port of one Rust module of dem-core: `common.wgsl`,
 //! `contact_law.wgsl`, `sphere_contact.wgsl`, `integrator.wgsl`,
 //! `polyhedron_contact.wgsl` (or `polyhedra_absent.wgsl` for scenes of
-//! spheres). Each is tested against its twin (tests/kernels.rs,
-//! tests/polyhedron_kernels.rs, tests/backend.rs).
+//! spheres). Each is tested against its twin (tests/contact_law.rs,
+//! tests/sphere_contact.rs, tests/integrator.rs, tests/polyhedron_kernels.rs;
+//! whole steps in tests/backend.rs).
 //!
 //! On the host: [`pipelines`] joins the WGSL into one module and makes the
 //! pipelines; `upload` puts a model in buffers; `encode` holds the step as a

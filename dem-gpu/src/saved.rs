@@ -3,7 +3,7 @@
 //! (tested in tests/saved.rs).
 //!
 //! What carries state from one step to the next, and is saved as the raw
-//! bytes of its buffer (upload.rs, `Run`):
+//! bytes of its buffer (upload/mod.rs, `Run`):
 //! - `particles`: motion, and radius, mass and inertia in the fourth lanes
 //!   (slots never move on the GPU; particles that left keep theirs);
 //! - `info`: ids, materials, shapes and whether each is still alive;

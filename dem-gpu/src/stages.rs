@@ -1,7 +1,7 @@
 //! The step's stages and kernels, named once: what the pipelines are built
 //! for (pipelines.rs), what the step's table dispatches (encode.rs, `STEP`)
 //! and what the timer times (timing.rs); and how many steps go into one
-//! submission, which sizes the per-submission buffers (upload.rs).
+//! submission, which sizes the per-submission buffers (upload/).
 
 /// Most steps encoded into one submission (the host reads the status after each).
 pub(crate) const STEPS_PER_SUBMIT: u64 = 200;

@@ -9,11 +9,14 @@ use dem_gpu::GpuBackend;
 
 /// The GPU, or why there is none with the flag that runs without one.
 pub fn gpu() -> Result<Gpu, Failure> {
-    Gpu::new().map_err(|e| {
-        Failure::BadInput(format!(
-            "--backend gpu: {e} (on the command line: --backend cpu)"
-        ))
-    })
+    gpu_for("--backend gpu", "--backend cpu")
+}
+
+/// The GPU that `flag` asks for, or why there is none with the flag
+/// `instead` that runs without one.
+pub fn gpu_for(flag: &str, instead: &str) -> Result<Gpu, Failure> {
+    Gpu::new()
+        .map_err(|e| Failure::BadInput(format!("{flag}: {e} (on the command line: {instead})")))
 }
 
 /// A backend over `model` (which it takes, to save memory on large runs).
@@ -28,6 +31,15 @@ pub fn open(
         BackendChoice::Cpu => None,
         BackendChoice::Gpu => Some(gpu()?),
         BackendChoice::Auto => match Gpu::new() {
+            // A software device (Mesa's llvmpipe) runs far slower than the CPU backend.
+            Ok(gpu) if gpu.is_software() => {
+                eprintln!(
+                    "--backend auto: the only GPU is a software device ({}), using the CPU \
+                     (--backend gpu runs on it)",
+                    gpu.describe()
+                );
+                None
+            }
             Ok(gpu) => {
                 eprintln!("--backend auto: using the GPU {}", gpu.describe());
                 Some(gpu)

@@ -187,8 +187,22 @@ fn the_gpu_backend_runs_or_says_how_to_get_an_adapter() {
     assert_eq!(o.status.code(), Some(0), "{err}");
     assert!(err.contains("using the CPU"), "{err}");
     // Where there is an adapter (CI: lavapipe), the GPU runs the scene.
-    if dem_gpu::device::Gpu::for_tests().is_none() {
+    let Some(gpu) = dem_gpu::device::Gpu::for_tests() else {
         return;
+    };
+    // auto passes a software device over for the CPU, which is far faster.
+    if gpu.is_software() {
+        let (o, out) = run_scene("auto-software", &text, &["--backend", "auto"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(0), "{err}");
+        assert!(
+            err.contains("software device") && err.contains("using the CPU"),
+            "{err}"
+        );
+        assert!(
+            read(&out.join("summary.json")).contains("\"backend\": \"cpu"),
+            "the summary names the CPU"
+        );
     }
     let (o, out) = run_scene("gpu", &text, &["--backend", "gpu"]);
     let err = String::from_utf8_lossy(&o.stderr);

@@ -220,8 +220,8 @@ fn check_room(
             place,
             "rate",
             format!(
-                "a batch of about {:.3e} particles would fill {} % of the region, and random placement jams near 38 % solids{}",
-                expected / cuts as f64,
+                "a batch of about {} particles would fill {} % of the region, and random placement jams near 38 % solids{}",
+                Num((expected / cuts as f64).round()),
                 percent(batch_solid / region_volume),
                 super::units::size_hint(classes.max_radius(), spec.region)
             ),

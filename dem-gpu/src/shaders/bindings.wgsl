@@ -1,7 +1,7 @@
 // The step's buffers: the WGSL structs and @group/@binding declarations that
 // every stage's kernels share. The twin of layout.rs: each struct here is a
 // `#[repr(C)]` Pod struct there, field for field (layout.rs tests the sizes),
-// and the binding numbers are those of upload.rs (`upload`, which binds the
+// and the binding numbers are those of upload/mod.rs (`upload`, which binds the
 // buffers in this order) and pipelines.rs (`bind_group_layouts`). Also the
 // few helpers every stage's kernels use: the thread index, the stop flags,
 // a shape's moments. Reads and writes nothing itself.

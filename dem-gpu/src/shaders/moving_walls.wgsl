@@ -4,7 +4,7 @@
 // element tests, the contact is brought back to the world, and the contact
 // law sees the particle's velocity less the wall surface's there
 // (docs/PHYSICS.md, "Moving walls"). The poses are the host's, one row per
-// step of the submission (upload.rs, `write_wall_poses`): the row of this
+// step of the submission (upload/wall_poses.rs, `write_wall_poses`): the row of this
 // step is status.step less the table's first step. A fixed wall (pose 0)
 // takes none of this: each helper is the identity for it. Reads walls,
 // wall_poses, status.step.

@@ -5,7 +5,7 @@
 // wall's frame, a contact brought back to the world). The pose itself is not
 // computed here: the host evaluates dem-core's `WallMotion::pose_in` at each
 // step's time in f64, as the CPU does, and writes it into the pose table
-// (upload.rs, `wall_pose_rows`). Reads and writes no buffer.
+// (upload/wall_poses.rs, `wall_pose_rows`). Reads and writes no buffer.
 
 struct WallPose {
     // The rotation's columns (w unused): world = rotation * frame + shift.

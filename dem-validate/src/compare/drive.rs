@@ -6,8 +6,8 @@ use dem_core::{Backend, Discharge, Fields, Model, State, Summary};
 use dem_cpu::{CpuBackend, CpuOptions};
 use std::time::Instant;
 
-use super::{bad, Candidate};
-use crate::{backends, BackendChoice, Failure};
+use super::Candidate;
+use crate::{backends, Failure};
 
 /// Opens the backends of a compare: the reference (the CPU in f64) and the candidate.
 pub(super) struct Engines {
@@ -23,13 +23,10 @@ impl Engines {
     pub(super) fn candidate(&self, model: &Model) -> Result<Box<dyn Backend>, Failure> {
         match self.candidate_kind {
             Candidate::CpuF32 => Ok(Box::new(CpuBackend::<f32>::new(model, self.options)?)),
-            Candidate::Gpu => backends::open(BackendChoice::Gpu, None, model.clone(), self.options)
-                .map_err(|e| match e {
-                    Failure::BadInput(m) => bad(format!(
-                        "--candidate gpu: {m}\n  fix: run on a machine with a GPU, or use --candidate cpu-f32"
-                    )),
-                    other => other,
-                }),
+            Candidate::Gpu => {
+                let gpu = backends::gpu_for("--candidate gpu", "--candidate cpu-f32")?;
+                Ok(Box::new(dem_gpu::GpuBackend::new(model, gpu)?))
+            }
         }
     }
 }

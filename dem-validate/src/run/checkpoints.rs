@@ -127,7 +127,8 @@ pub fn load(path: &Path) -> Result<Resumed, Failure> {
                 )
                 .replace(
                     "a run that saved checkpoints",
-                    "a run started with --checkpoint-every",
+                    "a run started with --checkpoint-every, or one stopped by Ctrl-C or SIGTERM \
+                     (each writes a final checkpoint)",
                 );
         }
         e
