@@ -4,7 +4,7 @@
 //! one discharge's resolution; the report gives the smallest shift the test
 //! detects with 80 % power (docs/COMPARE.md, "Check 3").
 
-use super::tolerance::{t80, t995};
+use super::student_t::{t80, t995};
 use dem_core::Model;
 
 use super::drive::RunLog;

@@ -23,6 +23,7 @@ mod bulk;
 mod drive;
 mod forces;
 mod report;
+mod student_t;
 mod tolerance;
 mod trajectories;
 

@@ -2,12 +2,9 @@
 //! the f64 reference (docs/COMPARE.md derives each): the per-contact and
 //! per-particle bounds of what rounding a state to f32 changes in its forces and
 //! torques ([`bounds`], from [`contact_bound`] and the position errors
-//! [`pair_delta_d`] and [`wall_delta_d`]), the f32 spacing [`ulp32`] they are built on, and the Student t
-//! quantile [`t995`] of the bulk check's prediction interval.
-//!
-//! `t995` lives here rather than in a statistics module: it is a table lookup, the
-//! one piece of statistics the checks need, and it exists to size a tolerance; a
-//! module of its own would hold a single table.
+//! [`pair_delta_d`] and [`wall_delta_d`]), and the f32 spacing [`ulp32`] they
+//! are built on. The Student t quantiles of the bulk check are in
+//! student_t.rs.
 
 use dem_core::model::{Model, ParticleInit};
 use dem_core::physics::contact_law::TangentialModel;
@@ -506,50 +503,6 @@ pub fn bounds(model: &Model, state: &State) -> Bounds {
     }
 }
 
-/// Two-sided 99 % quantile of the normal distribution.
-pub const Z995: f64 = 2.576;
-
-/// Two-sided 99 % quantiles of Student's t, for 1..=30 degrees of freedom.
-const T995_TABLE: [f64; 30] = [
-    63.657, 9.925, 5.841, 4.604, 4.032, 3.707, 3.499, 3.355, 3.250, 3.169, 3.106, 3.055, 3.012,
-    2.977, 2.947, 2.921, 2.898, 2.878, 2.861, 2.845, 2.831, 2.819, 2.807, 2.797, 2.787, 2.779,
-    2.771, 2.763, 2.756, 2.750,
-];
-
-/// Two-sided 99 % quantile of Student's t with `df` degrees of freedom (the
-/// normal's beyond 30; infinite for none).
-pub fn t995(df: usize) -> f64 {
-    quantile(&T995_TABLE, Z995, df)
-}
-
-/// The `df`-th entry of a table of Student's t quantiles for 1..=30 degrees
-/// of freedom: infinite for none, the normal's quantile `z` beyond the table.
-fn quantile(table: &[f64; 30], z: f64, df: usize) -> f64 {
-    match df {
-        0 => f64::INFINITY,
-        1..=30 => table[df - 1],
-        _ => z,
-    }
-}
-
-/// The 80 % quantile of the normal distribution (a test's power of 80 %).
-pub const Z80: f64 = 0.8416;
-
-/// One-sided 80 % quantiles of Student's t, for 1..=30 degrees of freedom.
-const T80_TABLE: [f64; 30] = [
-    1.376, 1.061, 0.978, 0.941, 0.920, 0.906, 0.896, 0.889, 0.883, 0.879, 0.876, 0.873, 0.870,
-    0.868, 0.866, 0.865, 0.863, 0.862, 0.861, 0.860, 0.859, 0.858, 0.858, 0.857, 0.856, 0.856,
-    0.855, 0.855, 0.854, 0.854,
-];
-
-/// One-sided 80 % quantile of Student's t with `df` degrees of freedom (the
-/// normal's beyond 30; infinite for none): with [`t995`] it sizes the smallest
-/// shift a two-sample test at 99 % confidence detects with 80 % power,
-/// `(t995(df) + t80(df)) s sqrt(1/K_r + 1/K_c)` (docs/COMPARE.md, "Check 3").
-pub fn t80(df: usize) -> f64 {
-    quantile(&T80_TABLE, Z80, df)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -666,38 +619,6 @@ mod tests {
             wall_delta_d(v, 0.1, 0.0, 0.004, false),
             hand - 3f64.sqrt() * 0.5 * 2f64.powi(-27)
         ));
-    }
-
-    #[test]
-    fn t995_is_the_table_value() {
-        // Two-sided 99 % quantiles of Student's t (any statistics table): 63.657 for
-        // 1 degree of freedom, 9.925 for 2, 3.169 for 10, 2.750 for 30; the normal's
-        // 2.576 beyond; no degrees of freedom, no interval.
-        assert_eq!(t995(1), 63.657);
-        assert_eq!(t995(2), 9.925);
-        assert_eq!(t995(10), 3.169);
-        assert_eq!(t995(30), 2.750);
-        assert_eq!(t995(31), Z995);
-        assert_eq!(t995(1000), 2.576);
-        assert_eq!(t995(0), f64::INFINITY);
-    }
-
-    #[test]
-    fn t80_is_the_table_value() {
-        // One-sided 80 % quantiles of Student's t (any statistics table): 1.376 for 1
-        // degree of freedom, 1.061 for 2, 0.879 for 10, 0.858 for 22, 0.854 for 30;
-        // the normal's 0.8416 beyond; no degrees of freedom, no test.
-        assert_eq!(t80(1), 1.376);
-        assert_eq!(t80(2), 1.061);
-        assert_eq!(t80(10), 0.879);
-        assert_eq!(t80(22), 0.858);
-        assert_eq!(t80(30), 0.854);
-        assert_eq!(t80(31), Z80);
-        assert_eq!(t80(0), f64::INFINITY);
-        // The quantiles fall towards the normal's as the degrees of freedom grow.
-        for df in 1..31 {
-            assert!(t80(df + 1) <= t80(df) && t80(df) > Z80, "{df}");
-        }
     }
 
     #[test]
