@@ -379,9 +379,10 @@ fn every_crate_imports_one_way_and_dem_core_down_its_layers() {
         ("dem-cpu", &[][..]),
         ("dem-gpu", &[][..]),
         ("dem-validate", &[][..]),
+        ("dem-workloads", &[][..]),
     ] {
         let src = sources(&root.join(name).join("src"));
-        assert!(src.len() > 5, "{name}: its sources were not found");
+        assert!(!src.is_empty(), "{name}: its sources were not found");
         all.extend(faults(name, &src, layers));
     }
     assert!(

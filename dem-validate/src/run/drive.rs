@@ -3,7 +3,7 @@
 //! stillness and Ctrl-C, checkpoint when due; then `finish` writes the
 //! summary.
 
-use super::checkpoints::{self, Progress};
+use super::checkpoints::{self, Progress, Settings};
 use super::finish::{early_discharge, finish, Ending};
 use super::record::{record, Due};
 use super::schedule::Schedule;
@@ -12,7 +12,8 @@ use super::{Prepared, RunArgs, PARTICLE_STEPS_PER_CHUNK};
 use crate::Failure;
 use dem_core::ending::StillWatch;
 use dem_core::error::Secs;
-use dem_core::{Backend, Fields};
+use dem_core::model::Choice;
+use dem_core::{Backend, Fields, Model};
 use std::path::Path;
 use std::sync::atomic::Ordering;
 use std::time::Instant;
@@ -35,44 +36,10 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
     let backend = backend.as_mut();
     let dt = model.time_step;
     let total = (model.end_time / dt).round() as u64;
-    let cadence = |interval: f64| Cadence::new(interval, dt);
-    let schedule = Schedule {
-        total,
-        output: cadence(model.output.interval),
-        trace: settings
-            .trace
-            .then(|| cadence(model.output.trace_interval.unwrap_or(model.output.interval))),
-        vtk: settings.vtk.map(cadence),
-        fields: settings.fields.as_ref().map(|f| cadence(f.interval)),
-        loads: settings
-            .wall_loads
-            .as_ref()
-            .map(|w| LoadPlan::of(w, &model)),
-        checkpoint: settings.checkpoint_every.map(cadence),
-        gate: model.gate_open_time().map(|t| (t / dt).round() as u64),
-    };
+    let schedule = schedule_of(&model, &settings, total);
     let interrupted = interrupt_flag();
 
-    eprintln!(
-        "running '{}' ({} particles, {} s) on {} into {}",
-        model.name,
-        n0,
-        Secs(model.end_time),
-        backend.describe(),
-        out.display()
-    );
-    if args.print_summary {
-        // The suite's cases keep these in summary.json only.
-        for c in &plan {
-            eprintln!("  {c}");
-        }
-        if let Some(r) = &model.time_step_report {
-            eprintln!("{}", r.reason());
-        }
-        for warning in &model.warnings {
-            eprintln!("warning: {warning}");
-        }
-    }
+    announce(&model, n0, backend, &out, &plan, args.print_summary);
 
     let started = Instant::now();
     let (mut ke_at_gate, mut warned, mut warned_early, wall_before, stages_before) = match &resumed
@@ -160,16 +127,8 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
             display.println(&w.to_string());
         }
         warned = run_warnings.len();
-        if let Some(gate) = model.gate_open_time().filter(|_| !warned_early) {
-            // The discharges before the gate's time, as the summary counts them.
-            let before = schedule.gate.is_some_and(|g| step <= g) && after.discharged_count > 0;
-            let early = if before {
-                let events = backend.discharges();
-                events.iter().filter(|e| e.time < gate).count()
-            } else {
-                0
-            };
-            if early > 0 {
+        if !warned_early {
+            if let Some(early) = early_discharges(&model, &schedule, backend, step) {
                 warned_early = true;
                 display.println(&format!("warning: {}", early_discharge(&model, early)));
             }
@@ -238,4 +197,78 @@ pub(super) fn drive(p: Prepared, args: &RunArgs) -> Result<(), Failure> {
         print: args.print_summary,
         failed: &failed,
     })
+}
+
+/// When each output is due: every cadence in whole steps of the model's.
+fn schedule_of(model: &Model, settings: &Settings, total: u64) -> Schedule {
+    let dt = model.time_step;
+    let cadence = |interval: f64| Cadence::new(interval, dt);
+    Schedule {
+        total,
+        output: cadence(model.output.interval),
+        trace: settings
+            .trace
+            .then(|| cadence(model.output.trace_interval.unwrap_or(model.output.interval))),
+        vtk: settings.vtk.map(cadence),
+        fields: settings.fields.as_ref().map(|f| cadence(f.interval)),
+        loads: settings
+            .wall_loads
+            .as_ref()
+            .map(|w| LoadPlan::of(w, &model)),
+        checkpoint: settings.checkpoint_every.map(cadence),
+        gate: model.gate_open_time().map(|t| (t / dt).round() as u64),
+    }
+}
+
+/// The run's first lines: what runs where; with the summary, the model's
+/// plan, the time step's reason and the warnings.
+fn announce(
+    model: &Model,
+    n0: usize,
+    backend: &dyn Backend,
+    out: &Path,
+    plan: &[Choice],
+    print_summary: bool,
+) {
+    eprintln!(
+        "running '{}' ({} particles, {} s) on {} into {}",
+        model.name,
+        n0,
+        Secs(model.end_time),
+        backend.describe(),
+        out.display()
+    );
+    if print_summary {
+        // The suite's cases keep these in summary.json only.
+        for c in plan {
+            eprintln!("  {c}");
+        }
+        if let Some(r) = &model.time_step_report {
+            eprintln!("{}", r.reason());
+        }
+        for warning in &model.warnings {
+            eprintln!("warning: {warning}");
+        }
+    }
+}
+
+/// The discharges before the gate's time, as the summary counts them, once
+/// any have left while the gate is still due; `None` when there are none.
+fn early_discharges(
+    model: &Model,
+    schedule: &Schedule,
+    backend: &dyn Backend,
+    step: u64,
+) -> Option<usize> {
+    let gate = model.gate_open_time()?;
+    let before = schedule.gate.is_some_and(|g| step <= g);
+    if !before || backend.query(Fields::NONE).summary.discharged_count == 0 {
+        return None;
+    }
+    let early = backend
+        .discharges()
+        .iter()
+        .filter(|e| e.time < gate)
+        .count();
+    (early > 0).then_some(early)
 }
