@@ -211,10 +211,7 @@ fn schedule_of(model: &Model, settings: &Settings, total: u64) -> Schedule {
             .then(|| cadence(model.output.trace_interval.unwrap_or(model.output.interval))),
         vtk: settings.vtk.map(cadence),
         fields: settings.fields.as_ref().map(|f| cadence(f.interval)),
-        loads: settings
-            .wall_loads
-            .as_ref()
-            .map(|w| LoadPlan::of(w, &model)),
+        loads: settings.wall_loads.as_ref().map(|w| LoadPlan::of(w, model)),
         checkpoint: settings.checkpoint_every.map(cadence),
         gate: model.gate_open_time().map(|t| (t / dt).round() as u64),
     }
