@@ -33,6 +33,7 @@ fn run_quick() -> Map {
     }
     assert!(out.join("stability-bounce.png").exists());
     dense_beds_break_where_their_highest_mode_says(&out);
+    tangential_laws_break_where_the_spin_says(&out);
     let csv = std::fs::read_to_string(out.join("stability.csv")).unwrap();
     let _ = std::fs::remove_dir_all(&out);
     csv.lines()
@@ -83,6 +84,55 @@ fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
         );
     }
     assert!(seen >= 4, "{csv}");
+}
+
+/// The tangential laws' closed forms (dem-validate/src/stability/tangent.rs):
+/// - the undamped Cundall-Strack spring of a bead on a floor is stable while
+///   w_t dt < 2, w_t = sqrt(7 K_t / (2 m)): exact for leapfrog, so the
+///   bracket (1.18 t_c / 2^14) holds the formula to 1e-3;
+/// - the stick-slip law maps the slip to (1 - 7/2 min(mu, 1)) times itself
+///   each step: to 1e-4 (the lever is R - delta / 2, not R: 3e-6 relative);
+/// - past mu = 4/7 the friction chatters at Coulomb, +-mu m g to 1e-9
+///   (F_N = m g to rounding), and symplectic Euler's reported slip swings
+///   by +-7/4 mu g dt to 1e-3, while velocity Verlet's, reported half a
+///   step after the force, stays put (below 1e-3 of it).
+fn tangential_laws_break_where_the_spin_says(out: &std::path::Path) {
+    let csv =
+        std::fs::read_to_string(out.join("stability-tangent.csv")).expect("stability-tangent.csv");
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (mut springs, mut chatters) = (0, 0);
+    for l in lines {
+        let f: Vec<&str> = l.split(',').collect();
+        let num = |name: &str| f[col(name)].parse::<f64>().unwrap_or(f64::NAN);
+        if f[col("study")] == "spring limit" {
+            // With a dashpot the formula is the central difference's with the
+            // damping on the half-step velocity: compared on the page, not here.
+            if num("e") != 1.0 {
+                continue;
+            }
+            springs += 1;
+            let mid = 0.5 * (num("stable") + num("unstable"));
+            assert!((mid / num("formula") - 1.0).abs() < 1e-3, "{l}");
+            continue;
+        }
+        chatters += 1;
+        let mu = num("mu");
+        assert!((num("measured_factor") - num("factor")).abs() < 1e-4, "{l}");
+        if mu < 4.0 / 7.0 {
+            assert!(num("late_force") < 1e-9 && num("slip") == 0.0, "{l}");
+            continue;
+        }
+        assert!((num("late_force") - 1.0).abs() < 1e-9, "{l}");
+        let swing = num("measured_slip") / num("slip");
+        if f[col("method")].starts_with("Verlet") {
+            assert!(swing < 1e-3, "{l}");
+        } else {
+            assert!((swing - 1.0).abs() < 1e-3, "{l}");
+        }
+    }
+    assert!(springs >= 4 && chatters >= 4, "{csv}");
 }
 
 fn get<'a>(

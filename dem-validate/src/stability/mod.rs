@@ -1,7 +1,8 @@
 //! `stability`: the stability map (docs/validation/STABILITY.md). For each
 //! integrator, precision and shape, the step swept from far below to beyond
 //! the critical step, and what each question measures there: one file per
-//! question, `report.rs` writes the page and its charts.
+//! question (the tangential laws' two in `tangent.rs`), `report/` writes the
+//! page and its charts.
 
 mod bed;
 mod bounce;
@@ -12,6 +13,7 @@ mod report;
 mod rest;
 mod scenes;
 mod stiffness;
+mod tangent;
 mod tunnel;
 
 use crate::Failure;
@@ -115,6 +117,37 @@ impl Outcome {
     }
 }
 
+/// The map's studies that are not a sweep of rows: each its own table.
+pub struct Studies {
+    pub contacts: Vec<degenerate::Degenerate>,
+    pub beds: Vec<bed::Critical>,
+    pub softened: Vec<stiffness::Softened>,
+    pub springs: Vec<tangent::SpringLimit>,
+    pub chatters: Vec<tangent::Chatter>,
+}
+
+impl Studies {
+    fn run(quick: bool) -> Studies {
+        let contacts = degenerate::study();
+        eprintln!("dense beds: bisecting the critical step");
+        let beds = bed::study(quick);
+        let softened = if quick {
+            Vec::new()
+        } else {
+            eprintln!("stiffness reduction: the small hopper at K_n / f");
+            stiffness::study()
+        };
+        eprintln!("tangential laws: the spring's critical step, stick-slip at rest");
+        Studies {
+            contacts,
+            beds,
+            softened,
+            springs: tangent::springs(quick),
+            chatters: tangent::chatters(quick),
+        }
+    }
+}
+
 /// One measured point of the map.
 #[derive(Clone, Debug)]
 pub struct Row {
@@ -205,23 +238,13 @@ pub fn stability(args: StabilityArgs) -> Result<(), Failure> {
             .cmp(&(b.question, b.body.label(), b.method.label()))
             .then(a.ratio.total_cmp(&b.ratio))
     });
-    let contacts = degenerate::study();
-    eprintln!("dense beds: bisecting the critical step");
-    let beds = bed::study(args.quick);
-    let softened = if args.quick {
-        Vec::new()
-    } else {
-        eprintln!("stiffness reduction: the small hopper at K_n / f");
-        stiffness::study()
-    };
+    let studies = Studies::run(args.quick);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", args.out.display())))?;
     report::write(
         &args.out,
         &rows,
-        &contacts,
-        &beds,
-        &softened,
+        &studies,
         args.quick,
         started.elapsed().as_secs_f64(),
     )

@@ -2,8 +2,9 @@
 //! curve per method and shape, breakdowns marked; a table), the convergence
 //! orders, the breakdown of each method, the degenerate contacts.
 
-use super::degenerate::Degenerate;
-use super::{hopper, tunnel, Method, Outcome, Row};
+mod tangent;
+
+use super::{hopper, tunnel, Method, Outcome, Row, Studies};
 use crate::chart::{self, MapSeries};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -97,9 +98,7 @@ fn breakdown(rows: &[&Row]) -> String {
 pub fn write(
     out: &Path,
     rows: &[Row],
-    contacts: &[Degenerate],
-    beds: &[super::bed::Critical],
-    softened: &[super::stiffness::Softened],
+    studies: &Studies,
     quick: bool,
     seconds: f64,
 ) -> Result<(), String> {
@@ -289,7 +288,7 @@ pub fn write(
          |---|---|---|---|---|---|---|---|"
     )
     .unwrap();
-    for c in contacts {
+    for c in &studies.contacts {
         writeln!(
             md,
             "| {} | +-{} deg, {} poses | {} | {:.3} | {:.2e} | {:.2e} | {:.2} | {:.2} |",
@@ -305,13 +304,20 @@ pub fn write(
         )
         .unwrap();
     }
-    dense_beds(&mut md, beds);
-    if !softened.is_empty() {
-        stiffness_series(&mut md, softened);
+    dense_beds(&mut md, &studies.beds);
+    if !studies.softened.is_empty() {
+        stiffness_series(&mut md, &studies.softened);
     }
-    std::fs::write(out.join("STABILITY.md"), md).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("stability-beds.csv"), beds_csv(beds)).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("stability.csv"), csv(rows)).map_err(|e| e.to_string())
+    tangent::section(&mut md, &studies.springs, &studies.chatters);
+    let write =
+        |name: &str, text: String| std::fs::write(out.join(name), text).map_err(|e| e.to_string());
+    write("STABILITY.md", md)?;
+    write("stability-beds.csv", beds_csv(&studies.beds))?;
+    write(
+        "stability-tangent.csv",
+        tangent::csv(&studies.springs, &studies.chatters),
+    )?;
+    write("stability.csv", csv(rows))
 }
 
 /// The stiffness series: rate and peak overlap at K_n / f.
