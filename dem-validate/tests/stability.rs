@@ -89,7 +89,10 @@ fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
 /// The tangential laws' closed forms (dem-validate/src/stability/tangent.rs):
 /// - the undamped Cundall-Strack spring of a bead on a floor is stable while
 ///   w_t dt < 2, w_t = sqrt(7 K_t / (2 m)): exact for leapfrog, so the
-///   bracket (1.18 t_c / 2^14) holds the formula to 1e-3;
+///   bracket (1.18 t_c / 2^14) holds the formula to 1e-3; with the dashpot
+///   (C_t = C_n, e = 0.4) the central difference's limit with the damping on
+///   the half-step velocity, 2 (sqrt(1 + z_t^2) - z_t) / w_t, which is what
+///   the contact sees (docs/PHYSICS.md section 8), to the same 1e-3;
 /// - the stick-slip law maps the slip to (1 - 7/2 min(mu, 1)) times itself
 ///   each step: to 1e-4 (the lever is R - delta / 2, not R: 3e-6 relative);
 /// - past mu = 4/7 the friction chatters at Coulomb, +-mu m g to 1e-9
@@ -107,11 +110,6 @@ fn tangential_laws_break_where_the_spin_says(out: &std::path::Path) {
         let f: Vec<&str> = l.split(',').collect();
         let num = |name: &str| f[col(name)].parse::<f64>().unwrap_or(f64::NAN);
         if f[col("study")] == "spring limit" {
-            // With a dashpot the formula is the central difference's with the
-            // damping on the half-step velocity: compared on the page, not here.
-            if num("e") != 1.0 {
-                continue;
-            }
             springs += 1;
             let mid = 0.5 * (num("stable") + num("unstable"));
             assert!((mid / num("formula") - 1.0).abs() < 1e-3, "{l}");
@@ -132,7 +130,7 @@ fn tangential_laws_break_where_the_spin_says(out: &std::path::Path) {
             assert!((swing - 1.0).abs() < 1e-3, "{l}");
         }
     }
-    assert!(springs >= 4 && chatters >= 4, "{csv}");
+    assert!(springs >= 6 && chatters >= 4, "{csv}");
 }
 
 fn get<'a>(
@@ -174,13 +172,15 @@ fn the_quick_stability_map_finds_what_the_theory_predicts() {
                 );
             }
         }
-        // The restitution error is first order (the dashpot's half-step lag): the
-        // slope of log error between dt / t_c = 0.01 and 0.04 is 1 (0.8 .. 1.3:
-        // the end-of-contact phase perturbs single ratios).
+        // The restitution error, averaged over the phase of first touch, is
+        // first order (the dashpot's half-step lag): the slope of log error
+        // between dt / t_c = 0.01 and 0.04 is 1; 0.85 .. 1.15 holds the 256
+        // phases' sampling error (about 1 %) and the next order's share (the
+        // 4096-phase slope is 0.95).
         let (fine, _) = get(&m, "restitution", "sphere", int, "f64", "0.01");
         let (coarse, _) = get(&m, "restitution", "sphere", int, "f64", "0.04");
         let slope = (coarse / fine).ln() / 4f64.ln();
-        assert!((0.8..1.3).contains(&slope), "{int}: slope {slope}");
+        assert!((0.85..1.15).contains(&slope), "{int}: slope {slope}");
         // Tunnelling: at small steps a sphere passes the thin wall exactly when the
         // contact cannot stop it (v* to the bisection's 0.2 %, the step's few-%
         // error of the peak overlap); at dt / t_c = 0.8 one step carries it past

@@ -1,7 +1,7 @@
 //! The closed-form questions: the restitution of a head-on binary impact and
 //! of a bead on a plane, with the bead of the lab hopper (data/scenes/
 //! hopper-60-spheres.ron: its density, stiffness and e), measured through any
-//! backend with `dem_core::verify::record_head_on`.
+//! backend, every phase of first touch in one run.
 
 use super::plan::{Engine, Question, Setting};
 use super::{set_time_step, stopped};
@@ -11,7 +11,7 @@ use dem_core::physics::material::{Material, Stiffness};
 use dem_core::scene::{
     ContactModel, Limits, Output, ParticleSource, PolyhedronContact, Scene, Shape, Wall, WallShape,
 };
-use dem_core::verify::{record_head_on, Impact};
+use dem_core::verify::Impact;
 use dem_core::{Backend, Model};
 use dem_cpu::{CpuBackend, CpuOptions};
 use dem_gpu::device::Gpu;
@@ -51,8 +51,11 @@ pub fn restitution() -> Result<f64, Failure> {
 /// Two beads closing at 2 V0 on the x axis, or one falling at V0 onto a
 /// floor at z = 0; no gravity, so that only the contact acts. They start a
 /// gap apart that closes `phase` (0..1) of the way into the first step: the
-/// first touch falls at that phase of a step, which the averages sweep.
-fn scene(dt: f64, on_wall: bool, phase: f64) -> Result<(Scene, Impact, f64, f64), Failure> {
+/// first touch falls at that phase of a step, which the averages sweep. One
+/// impact per phase, side by side 3 radii apart (none touches another), so
+/// that one run answers every phase: the bodies of impact k are particles
+/// 2k, 2k + 1 (pairs) or k (on the floor).
+fn scene(dt: f64, on_wall: bool, phases: &[f64]) -> Result<(Scene, Impact, f64, f64), Failure> {
     let (material, r) = bead()?;
     let Stiffness::Normal(k) = material.stiffness else {
         return Err(Failure::BadInput(format!(
@@ -69,8 +72,21 @@ fn scene(dt: f64, on_wall: bool, phase: f64) -> Result<(Scene, Impact, f64, f64)
         orientation: [1.0, 0.0, 0.0, 0.0],
     };
     let approach = if on_wall { V0 } else { 2.0 * V0 };
-    let gap = phase * approach * dt;
-    let (particles, walls, m_eff) = if on_wall {
+    // A square grid of impacts in the plane across the approach.
+    let side = (phases.len() as f64).sqrt().ceil() as usize;
+    let spot = |i: usize| (3.0 * r * (i % side) as f64, 3.0 * r * (i / side) as f64);
+    let mut particles = Vec::new();
+    for (i, phase) in phases.iter().enumerate() {
+        let gap = phase * approach * dt;
+        let (u, w) = spot(i);
+        if on_wall {
+            particles.push(bead_at([u, w, r + gap], [0.0, 0.0, -V0]));
+        } else {
+            particles.push(bead_at([-r - gap / 2.0, u, w], [V0, 0.0, 0.0]));
+            particles.push(bead_at([r + gap / 2.0, u, w], [-V0, 0.0, 0.0]));
+        }
+    }
+    let (walls, m_eff) = if on_wall {
         let floor = Wall {
             name: "floor".into(),
             shape: WallShape::Plane {
@@ -81,20 +97,9 @@ fn scene(dt: f64, on_wall: bool, phase: f64) -> Result<(Scene, Impact, f64, f64)
             material: None,
             motion: None,
         };
-        (
-            vec![bead_at([0.0, 0.0, r + gap], [0.0, 0.0, -V0])],
-            vec![floor],
-            mass,
-        )
+        (vec![floor], mass)
     } else {
-        (
-            vec![
-                bead_at([-r - gap / 2.0, 0.0, 0.0], [V0, 0.0, 0.0]),
-                bead_at([r + gap / 2.0, 0.0, 0.0], [-V0, 0.0, 0.0]),
-            ],
-            vec![],
-            mass / 2.0,
-        )
+        (vec![], mass / 2.0)
     };
     let closed = Impact::for_law(NormalModel::Linear, k, m_eff, material.restitution);
     let mut scene = Scene {
@@ -126,22 +131,27 @@ fn scene(dt: f64, on_wall: bool, phase: f64) -> Result<(Scene, Impact, f64, f64)
     Ok((scene, closed, r, approach))
 }
 
-/// Cost (wall s per simulated s of the impact) and the measured restitution
+/// Cost (wall s per simulated s of one impact) and the measured restitution
 /// at each of `phases` phases of first touch, (k + 1/2) / phases of a step.
 pub fn measure(s: &Setting, gpu: Option<&Gpu>, phases: u32) -> Result<(f64, Vec<f64>), Failure> {
-    let mut values = Vec::new();
-    for k in 0..phases {
-        let phase = (f64::from(k) + 0.5) / f64::from(phases);
-        values.push(one(s, gpu, phase, false)?.1);
-    }
-    // The cost does not depend on the phase: timed once, mid-step.
-    Ok((one(s, gpu, 0.5, true)?.0, values))
+    let all: Vec<f64> = (0..phases)
+        .map(|k| (f64::from(k) + 0.5) / f64::from(phases))
+        .collect();
+    let values = run(s, gpu, &all, false)?.1;
+    // The cost does not depend on the phase: timed on one impact, mid-step.
+    Ok((run(s, gpu, &[0.5], true)?.0, values))
 }
 
-/// One impact at one phase: its cost when `timed` (else 0) and its restitution.
-fn one(s: &Setting, gpu: Option<&Gpu>, phase: f64, timed: bool) -> Result<(f64, f64), Failure> {
+/// The impacts at `phases`, side by side in one run: its cost when `timed`
+/// (else 0), and each impact's restitution.
+fn run(
+    s: &Setting,
+    gpu: Option<&Gpu>,
+    phases: &[f64],
+    timed: bool,
+) -> Result<(f64, Vec<f64>), Failure> {
     let on_wall = s.question == Question::WallImpact;
-    let (scene, closed, r, approach) = scene(s.dt, on_wall, phase)?;
+    let (scene, closed, _, approach) = scene(s.dt, on_wall, phases)?;
     let model = Model::from_scene(&scene, "pareto impact")?;
     // The first step closes the gap; twice the contact time after it, the
     // contact is over.
@@ -172,13 +182,12 @@ fn one(s: &Setting, gpu: Option<&Gpu>, phase: f64, timed: bool) -> Result<(f64, 
             }
         };
     }
-    // The measurement queries every step; the cost is of the stepping alone,
-    // on fresh backends, repeated until the clock can tell.
-    let e = with_backend!(|b| {
-        record_head_on(&mut b, s.dt, steps, r, on_wall, approach)
-            .map_err(|e| stopped(s, e))?
-            .0
+    let values = with_backend!(|b| {
+        b.step(steps).map_err(|e| stopped(s, e))?;
+        rebounds(&b.query(dem_core::Fields::MOTION), on_wall, approach)
     });
+    // The cost is of the stepping alone, on fresh backends, repeated until
+    // the clock can tell.
     let (mut wall, mut runs) = (0.0, 0u32);
     while timed && wall < TIMED_AT_LEAST {
         wall += with_backend!(|b| {
@@ -195,5 +204,21 @@ fn one(s: &Setting, gpu: Option<&Gpu>, phase: f64, timed: bool) -> Result<(f64, 
     } else {
         0.0
     };
-    Ok((cost, e))
+    Ok((cost, values))
+}
+
+/// Each impact's rebound over its approach, from the bodies' velocities
+/// after the contact (a backend reports them in its own order: `ids`).
+fn rebounds(st: &dem_core::State, on_wall: bool, approach: f64) -> Vec<f64> {
+    let mut v = vec![[0.0; 3]; st.ids.len()];
+    for (i, &id) in st.ids.iter().enumerate() {
+        v[id as usize] = st.velocities[i];
+    }
+    if on_wall {
+        v.iter().map(|b| b[2] / approach).collect()
+    } else {
+        v.chunks(2)
+            .map(|p| (p[1][0] - p[0][0]) / approach)
+            .collect()
+    }
 }

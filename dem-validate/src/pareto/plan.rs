@@ -210,7 +210,9 @@ impl Plan {
         let mut plan = Plan {
             impact_steps,
             steps,
-            phases: 16,
+            // An even grid's mean converges as 1 / phases (the error jumps
+            // with a step more or less in contact): 16 were off by up to 20 %.
+            phases: if quick { 256 } else { 1024 },
             packings: if quick { 2 } else { 8 },
             bead_count: if quick { 120 } else { 300 },
             dodecahedron_count: if quick { 20 } else { 100 },

@@ -1,7 +1,10 @@
 //! Impacts: the restitution of a binary impact (two bodies head-on, face to
 //! face for the dodecahedra) against the material's e, and the peak overlap
 //! of a fast impact on a floor (5 m/s) against the closed form
-//! (dem_core::verify::Impact).
+//! (dem_core::verify::Impact). Each is averaged over the phase of first
+//! touch within a step (the bodies start a gap apart that closes that
+//! fraction of the way into the first step): a single phase's error is as
+//! much the phase as the method (docs/validation/PARETO.md).
 
 use super::scenes::{self, Body};
 use super::{Job, Method, Outcome, Row};
@@ -15,100 +18,149 @@ const V0: f64 = 0.5;
 /// 4.6 % of the sphere's radius, under half the default guard's 10 %.
 const FAST: f64 = 5.0;
 const E_FAST: f64 = 0.9;
+/// Phases of first touch, (k + 1/2) / PHASES of a step. The error jumps
+/// with the phase (a step more or less in contact), so an even grid's mean
+/// converges as 1 / PHASES: 16 phases are off by up to 20 % (the sphere's
+/// restitution, dt / t_c = 0.02), 256 and 1024 differ by up to 1.1 %, 1024
+/// and 4096 by under 0.3 % (0.005 to 0.16). The quick form takes 256.
+pub fn phase_count(quick: bool) -> u32 {
+    if quick {
+        256
+    } else {
+        1024
+    }
+}
 
-pub fn jobs(ratios: &[f64], _quick: bool) -> Vec<Job> {
+fn phases(quick: bool) -> impl Iterator<Item = f64> {
+    let n = phase_count(quick);
+    (0..n).map(move |k| (f64::from(k) + 0.5) / f64::from(n))
+}
+
+/// The phase mean of signed errors as the row's figure (its size: the map's
+/// axis is logarithmic) and their range as its note.
+fn phase_mean(row: &mut Row, errors: &[f64]) {
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let (lo, hi) = errors
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    row.value = mean.abs();
+    row.note = format!("mean {mean:+.2e}, phases {lo:+.2e} to {hi:+.2e}");
+}
+
+pub fn jobs(ratios: &[f64], quick: bool) -> Vec<Job> {
     let mut jobs: Vec<Job> = Vec::new();
     for body in Body::ALL {
         for method in Method::ALL {
             for &r in ratios {
-                jobs.push(Box::new(move || vec![restitution(body, method, r)]));
-                jobs.push(Box::new(move || vec![peak_overlap(body, method, r)]));
+                jobs.push(Box::new(move || vec![restitution(body, method, r, quick)]));
+                jobs.push(Box::new(move || vec![peak_overlap(body, method, r, quick)]));
             }
         }
     }
     jobs
 }
 
-/// |e_measured - e| / e of two bodies meeting head-on at V0 each, starting touching.
-fn restitution(body: Body, method: Method, ratio: f64) -> Row {
+/// (e_measured - e) / e of two bodies meeting head-on at V0 each, averaged
+/// over the phase of first touch.
+fn restitution(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
+    let mut row = Row::new("restitution", body, method, ratio);
+    let mut errors = Vec::new();
+    for phase in phases(quick) {
+        match rebound(body, method, ratio, phase) {
+            Ok(e) if !e.is_finite() => row.outcome = Outcome::BlowUp("non-finite".into()),
+            Ok(e) => {
+                errors.push((e - E) / E);
+                if e > 1.0 {
+                    row.outcome = Outcome::EnergyGain;
+                }
+            }
+            Err(o) => row.outcome = o,
+        }
+        if row.outcome != Outcome::Fine {
+            return row;
+        }
+    }
+    phase_mean(&mut row, &errors);
+    row
+}
+
+/// The restitution of one head-on impact whose first touch falls `phase`
+/// into a step.
+fn rebound(body: Body, method: Method, ratio: f64, phase: f64) -> Result<f64, Outcome> {
     let (m, half) = body.mass_and_half_width();
     let tc = scenes::contact_time(m / 2.0, E);
     let dt = ratio * tc;
     let (qa, qb) = body.face_to_x();
+    let x = half + 0.5 * phase * 2.0 * V0 * dt;
     let s = scenes::scene(
         dt,
         [0.0; 3],
         scenes::material(E, 0.0),
         vec![
-            scenes::particle(body, [-half, 0.0, 0.0], [V0, 0.0, 0.0], qa),
-            scenes::particle(body, [half, 0.0, 0.0], [-V0, 0.0, 0.0], qb),
+            scenes::particle(body, [-x, 0.0, 0.0], [V0, 0.0, 0.0], qa),
+            scenes::particle(body, [x, 0.0, 0.0], [-V0, 0.0, 0.0], qb),
         ],
         vec![],
     );
-    let mut row = Row::new("restitution", body, method, ratio);
-    let run = || -> Result<f64, Outcome> {
-        let model = scenes::model_at(&s, dt, tc, method.integrator)
-            .map_err(|e| Outcome::BlowUp(e.to_string()))?;
-        let mut b = method.open(&model).map_err(Outcome::BlowUp)?;
-        b.step((3.0 / ratio).ceil() as u64 + 3)
-            .map_err(|e| Outcome::of_error(&e))?;
-        let st = b.query(Fields::MOTION);
-        let order = if st.ids[0] == 0 { [0, 1] } else { [1, 0] };
-        // Approach v_a - v_b = 2 V0; rebound v_b - v_a.
-        let rebound = st.velocities[order[1]][0] - st.velocities[order[0]][0];
-        Ok(rebound / (2.0 * V0))
-    };
-    match run() {
-        Ok(e) if !e.is_finite() => row.outcome = Outcome::BlowUp("non-finite".into()),
-        Ok(e) => {
-            row.value = (e - E).abs() / E;
-            if e > 1.0 {
-                row.outcome = Outcome::EnergyGain;
-            }
+    let model = scenes::model_at(&s, dt, tc, method.integrator)
+        .map_err(|e| Outcome::BlowUp(e.to_string()))?;
+    let mut b = method.open(&model).map_err(Outcome::BlowUp)?;
+    b.step((3.0 / ratio).ceil() as u64 + 4)
+        .map_err(|e| Outcome::of_error(&e))?;
+    let st = b.query(Fields::MOTION);
+    let order = if st.ids[0] == 0 { [0, 1] } else { [1, 0] };
+    // Approach v_a - v_b = 2 V0; rebound v_b - v_a.
+    let rebound = st.velocities[order[1]][0] - st.velocities[order[0]][0];
+    Ok(rebound / (2.0 * V0))
+}
+
+/// (peak overlap / closed form - 1) of a body hitting the floor at FAST (a
+/// dodecahedron face down), averaged over the phase of first touch. The
+/// overlap guard (10 % of the radius) stops the run where the overshoot is
+/// too deep.
+fn peak_overlap(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
+    let mut row = Row::new("peak overlap", body, method, ratio);
+    let mut errors = Vec::new();
+    for phase in phases(quick) {
+        match deepest(body, method, ratio, phase) {
+            Ok(v) if v.is_finite() => errors.push(v),
+            Ok(_) => row.outcome = Outcome::BlowUp("non-finite".into()),
+            Err(o) => row.outcome = o,
         }
-        Err(o) => row.outcome = o,
+        if row.outcome != Outcome::Fine {
+            return row;
+        }
     }
+    phase_mean(&mut row, &errors);
     row
 }
 
-/// |peak overlap over the closed form's - 1|, of a body hitting the
-/// floor at FAST (a dodecahedron face down). The overlap guard (10 % of the
-/// radius) stops the run where the overshoot is too deep.
-fn peak_overlap(body: Body, method: Method, ratio: f64) -> Row {
+fn deepest(body: Body, method: Method, ratio: f64, phase: f64) -> Result<f64, Outcome> {
     let (m, half) = body.mass_and_half_width();
     let closed = Impact::new(scenes::K, m, E_FAST);
     let tc = closed.contact_time();
     let dt = ratio * tc;
-    let q = body.face_down();
+    let gap = phase * FAST * dt;
     let s = scenes::scene(
         dt,
         [0.0; 3],
         scenes::material(E_FAST, 0.0),
         vec![scenes::particle(
             body,
-            [0.0, 0.0, half],
+            [0.0, 0.0, half + gap],
             [0.0, 0.0, -FAST],
-            q,
+            body.face_down(),
         )],
         vec![scenes::floor()],
     );
-    let mut row = Row::new("peak overlap", body, method, ratio);
-    let run = || -> Result<f64, Outcome> {
-        let model = scenes::model_at(&s, dt, tc, method.integrator)
-            .map_err(|e| Outcome::BlowUp(e.to_string()))?;
-        let mut b = method.open(&model).map_err(Outcome::BlowUp)?;
-        let mut deepest = 0.0f64;
-        for _ in 0..(2.0 / ratio).ceil() as u64 + 3 {
-            b.step(1).map_err(|e| Outcome::of_error(&e))?;
-            let z = b.query(Fields::MOTION).positions[0][2];
-            deepest = deepest.max(half - z);
-        }
-        Ok((deepest / closed.max_overlap(FAST) - 1.0).abs())
-    };
-    match run() {
-        Ok(v) if v.is_finite() => row.value = v,
-        Ok(_) => row.outcome = Outcome::BlowUp("non-finite".into()),
-        Err(o) => row.outcome = o,
+    let model = scenes::model_at(&s, dt, tc, method.integrator)
+        .map_err(|e| Outcome::BlowUp(e.to_string()))?;
+    let mut b = method.open(&model).map_err(Outcome::BlowUp)?;
+    let mut deepest = 0.0f64;
+    for _ in 0..(2.0 / ratio).ceil() as u64 + 4 {
+        b.step(1).map_err(|e| Outcome::of_error(&e))?;
+        let z = b.query(Fields::MOTION).positions[0][2];
+        deepest = deepest.max(half - z);
     }
-    row
+    Ok(deepest / closed.max_overlap(FAST) - 1.0)
 }

@@ -124,7 +124,7 @@ pub fn springs(quick: bool) -> Vec<SpringLimit> {
     // (K_t / K_n, C_t / C_n, e): LIGGGHTS' ratio 1 and a stiff 10, without
     // damping (exact for leapfrog) and with the dashpot at e = 0.4.
     let cases: &[(f64, f64, f64)] = if quick {
-        &[(1.0, 0.0, 1.0), (10.0, 0.0, 1.0)]
+        &[(1.0, 0.0, 1.0), (10.0, 0.0, 1.0), (1.0, 1.0, 0.4)]
     } else {
         &[
             (1.0, 0.0, 1.0),

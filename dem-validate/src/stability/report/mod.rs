@@ -21,13 +21,13 @@ const QUESTIONS: [(&str, &str, &str, &str); 5] = [
         "restitution",
         "restitution",
         "|e_measured - e| / e",
-        "Two bodies meeting head-on at 0.5 m/s each (dodecahedra face to face), e = 0.5, starting touching, no gravity. t_c is the pair's. Theory: the dashpot sees the half-step velocity in both schemes (the same leapfrog), a first-order error in dt / t_c (dem_core::verify::Impact::restitution_bound); the two schemes give the same restitution.",
+        "Two bodies meeting head-on at 0.5 m/s each (dodecahedra face to face), e = 0.5, no gravity, averaged over 1024 phases of first touch (quick: 256; they start a gap apart that closes (k + 1/2) / 1024 of the way into the first step): the figure is the size of the phase mean of the signed error, the table gives its sign and the single phases' range. t_c is the pair's. Theory: the dashpot sees the half-step velocity in both schemes (the same leapfrog), a first-order error in dt / t_c (dem_core::verify::Impact::restitution_bound); the two schemes give the same restitution.",
     ),
     (
         "peak overlap",
         "overlap",
         "|peak overlap / closed form - 1|",
-        "A body hitting a floor at 5 m/s (e = 0.9, dodecahedron face down): the deepest overlap against the closed form's delta_max (4.6 % of R for the sphere). The default overlap guard (10 % of the radius) stops runs that overshoot too deep (blow-up, overlap guard).",
+        "A body hitting a floor at 5 m/s (e = 0.9, dodecahedron face down): the deepest overlap against the closed form's delta_max (4.6 % of R for the sphere), averaged over 1024 phases of first touch as above (the deepest point sampled at whole steps falls short of the true peak by a phase-dependent amount). The default overlap guard (10 % of the radius) stops runs that overshoot too deep (blow-up, overlap guard).",
     ),
     (
         "rest on a plane",
