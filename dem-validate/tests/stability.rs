@@ -58,7 +58,9 @@ fn run_quick() -> Map {
 /// leapfrog exactly while w_max dt < 2: the bisection's bracket (1.1 t_c /
 /// 2^14 wide; the growth test's own shift is ~1e-8 relative) must hold the
 /// formula to 1e-3, and the bed's limit lie below the single contact's by
-/// w0 / w_max (0.71 here): the coordination, not the pair, sets the step.
+/// w0 / w_max (0.71 for the lattices, 0.59 for the poured bed, whose w_max
+/// is its network's top eigenvalue): the coordination, not the pair, sets
+/// the step.
 fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
     let csv = std::fs::read_to_string(out.join("stability-beds.csv")).expect("stability-beds.csv");
     let mut lines = csv.lines();
@@ -74,8 +76,15 @@ fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
         seen += 1;
         let (lo, hi, formula) = (num("stable"), num("unstable"), num("formula"));
         let mid = 0.5 * (lo + hi);
+        // The poured bed creeps at ~1e-5 m/s over a trial, so its network is
+        // fixed only nearly: 2e-3 (measured 1e-3 at most).
+        let tolerance = if f[col("bed")].contains("poured") {
+            2e-3
+        } else {
+            1e-3
+        };
         assert!(
-            (mid / formula - 1.0).abs() < 1e-3,
+            (mid / formula - 1.0).abs() < tolerance,
             "{l}: measured {lo}..{hi} against the formula {formula}"
         );
         assert!(
@@ -83,7 +92,7 @@ fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
             "{l}"
         );
     }
-    assert!(seen >= 4, "{csv}");
+    assert!(seen >= 6, "{csv}");
 }
 
 /// The tangential laws' closed forms (dem-validate/src/stability/tangent.rs):

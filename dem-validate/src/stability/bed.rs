@@ -13,10 +13,17 @@
 //! leapfrog (Verlet, symplectic Euler) is stable for w_max dt < 2 without
 //! damping. The single contact's w0 = sqrt(2 K / m) (a pair): the bed's
 //! limit is w0 / w_max of it, whatever the number of contacts as such.
+//!
+//! A third bed is random: 216 beads poured into a box and settled
+//! (frictionless, e = 0.05), then restarted at rest. Its
+//! w_max is the largest eigenvalue of the settled contact network's
+//! stiffness matrix (K n n^T blocks, translations only: frictionless
+//! spheres feel no torque; the preload's transverse stiffness, F / L, is
+//! some 1e-5 of K and left out).
 
 use super::scenes::{self, Body, K, R};
-use super::Method;
-use dem_core::scene::{Wall, WallShape};
+use super::{poured, Method};
+use dem_core::scene::{ParticleSource, Wall, WallShape};
 use dem_core::Fields;
 use nalgebra::UnitQuaternion;
 
@@ -31,15 +38,20 @@ const SQUEEZE: f64 = 1e-8;
 const STEPS: u64 = 20_000;
 const GROWTH: f64 = 1e4;
 pub const BISECTIONS: u32 = 14;
+/// A settled bed's trial: short, since its slow creep (~1e-5 m/s) changes
+/// the network over a long one (20000 steps put symplectic Euler's limit
+/// 0.6 % below the network's, 4000 steps 0.1 %).
+const SETTLED_STEPS: u64 = 4_000;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Bed {
     Column,
     Cubic,
+    Poured,
 }
 
 impl Bed {
-    pub const ALL: [Bed; 2] = [Bed::Column, Bed::Cubic];
+    pub const ALL: [Bed; 3] = [Bed::Column, Bed::Cubic, Bed::Poured];
     /// Particles along each axis.
     const COLUMN: usize = 10;
     const SIDE: usize = 4;
@@ -48,18 +60,11 @@ impl Bed {
         match self {
             Bed::Column => "column of 10 on a floor",
             Bed::Cubic => "cubic bed 4 x 4 x 4 between walls",
+            Bed::Poured => "216 beads poured into a box",
         }
     }
 
-    /// Contacts of an inner particle.
-    pub fn coordination(self) -> u32 {
-        match self {
-            Bed::Column => 2,
-            Bed::Cubic => 6,
-        }
-    }
-
-    /// w_max / sqrt(K / m): the largest over the bed's chains.
+    /// w_max / sqrt(K / m) of a lattice: the largest over its chains.
     pub fn omega_max(self) -> f64 {
         use std::f64::consts::PI;
         let one_end = |n: f64| 2.0 * ((2.0 * n - 1.0) * PI / (2.0 * (2.0 * n + 1.0))).sin();
@@ -67,6 +72,7 @@ impl Bed {
         match self {
             Bed::Column => one_end(Self::COLUMN as f64),
             Bed::Cubic => both_ends(Self::SIDE as f64).max(one_end(Self::SIDE as f64)),
+            Bed::Poured => unreachable!("a poured bed's w_max is its packing's"),
         }
     }
 }
@@ -86,16 +92,68 @@ pub struct Critical {
     pub measured: Option<(f64, f64)>,
     /// Contacts in force at the start (pairs once, wall contacts).
     pub contacts: usize,
+    /// Contacts per bead (a pair counts at both), from the network.
+    pub mean_contacts: f64,
+}
+
+/// A bed ready to run: its beads (seeded), its walls, and its network's
+/// w_max / sqrt(K / m), the formula's for a lattice.
+struct Packing {
+    particles: Vec<ParticleSource>,
+    walls: Vec<Wall>,
+    omega_max: f64,
+    mean_contacts: f64,
+    /// Settled by a run rather than placed at its equilibrium: its residual
+    /// imbalance moves it (`alternation_grows`).
+    settled: bool,
+}
+
+fn packing(bed: Bed, m: f64) -> Option<Packing> {
+    if bed == Bed::Poured {
+        let positions = poured::settle()?;
+        let walls = poured::walls();
+        let net = poured::network(&positions, &walls);
+        return Some(Packing {
+            particles: poured::restart(&positions, SEED),
+            walls,
+            omega_max: net.omega_max,
+            mean_contacts: net.mean_contacts,
+            settled: true,
+        });
+    }
+    let (particles, walls) = lattice(bed, m);
+    let net = poured::network(&positions_of(&particles), &walls);
+    Some(Packing {
+        particles,
+        walls,
+        omega_max: bed.omega_max(),
+        mean_contacts: net.mean_contacts,
+        settled: false,
+    })
+}
+
+fn positions_of(particles: &[ParticleSource]) -> Vec<[f64; 3]> {
+    particles
+        .iter()
+        .filter_map(|p| match p {
+            ParticleSource::Particle { position, .. } => Some(*position),
+            _ => None,
+        })
+        .collect()
 }
 
 pub fn study(quick: bool) -> Vec<Critical> {
     let methods: Vec<Method> = Method::ALL.into_iter().filter(|m| !m.f32).collect();
     let restitutions: &[f64] = if quick { &[1.0] } else { &[1.0, 0.4] };
+    let (m, _) = Body::Sphere.mass_and_half_width();
     let mut out = Vec::new();
     for bed in Bed::ALL {
+        let Some(packing) = packing(bed, m) else {
+            continue;
+        };
         for &method in &methods {
             for &e in restitutions {
-                out.push(critical(bed, method, e));
+                out.push(critical(bed, &packing, method, e));
             }
         }
     }
@@ -108,16 +166,18 @@ fn zeta(e: f64) -> f64 {
     -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
 }
 
-fn critical(bed: Bed, method: Method, e: f64) -> Critical {
+fn critical(bed: Bed, packing: &Packing, method: Method, e: f64) -> Critical {
     let (m, _) = Body::Sphere.mass_and_half_width();
     let tc = scenes::contact_time(m / 2.0, e);
     let w0 = (2.0 * K / m).sqrt();
-    let w_max = bed.omega_max() * (K / m).sqrt();
+    let w_max = packing.omega_max * (K / m).sqrt();
     // Central differences with a dashpot on the half-step velocity: w dt <
-    // 2 (sqrt(1 + z^2) - z), z the mode's damping ratio; the highest mode of
-    // a chain of pairs has z sqrt(lambda / 2) (lambda = (w_max / sqrt(K/m))^2).
+    // 2 (sqrt(1 + z^2) - z), z the mode's damping ratio. Every pair's dashpot
+    // is the same multiple of its spring (C / K = 2 z sqrt(m / 2K)), so a mode
+    // of the pairs has z sqrt(lambda / 2) (lambda = (w / sqrt(K/m))^2); the
+    // wall contacts' dashpots (m_eff = m) break that a little.
     let z = zeta(e);
-    let z_bed = z * (bed.omega_max().powi(2) / 2.0).sqrt();
+    let z_bed = z * (packing.omega_max.powi(2) / 2.0).sqrt();
     let limit = |w: f64, z: f64| 2.0 / w * ((1.0 + z * z).sqrt() - z) / tc;
     let mut c = Critical {
         bed,
@@ -127,18 +187,19 @@ fn critical(bed: Bed, method: Method, e: f64) -> Critical {
         single: limit(w0, z),
         measured: None,
         contacts: 0,
+        mean_contacts: packing.mean_contacts,
     };
     let (mut lo, mut hi) = (0.1, 1.2);
     match (
-        grows(bed, method, e, lo * tc),
-        grows(bed, method, e, hi * tc),
+        grows(packing, method, e, lo * tc),
+        grows(packing, method, e, hi * tc),
     ) {
         (Some((false, n)), Some((true, _))) => c.contacts = n,
         _ => return c,
     }
     for _ in 0..BISECTIONS {
         let mid = 0.5 * (lo + hi);
-        match grows(bed, method, e, mid * tc) {
+        match grows(packing, method, e, mid * tc) {
             Some((true, _)) => hi = mid,
             Some((false, _)) => lo = mid,
             None => return c,
@@ -151,19 +212,21 @@ fn critical(bed: Bed, method: Method, e: f64) -> Critical {
 /// Whether the bed's kinetic energy grows at step `dt` (a stopped run
 /// grows), with the contacts in force after the first step; `None` when the
 /// model cannot be built.
-fn grows(bed: Bed, method: Method, e: f64, dt: f64) -> Option<(bool, usize)> {
+fn grows(packing: &Packing, method: Method, e: f64, dt: f64) -> Option<(bool, usize)> {
     let (m, _) = Body::Sphere.mass_and_half_width();
     let tc = scenes::contact_time(m / 2.0, e);
-    let (particles, walls) = lattice(bed, m);
     let scene = scenes::scene(
         dt,
         [0.0, 0.0, -G],
         scenes::material(e, 0.0),
-        particles,
-        walls,
+        packing.particles.clone(),
+        packing.walls.clone(),
     );
     let model = scenes::model_at(&scene, dt, tc, method.integrator).ok()?;
     let mut b = method.open(&model).ok()?;
+    if packing.settled {
+        return alternation_grows(&mut *b);
+    }
     let ke0 = b.query(Fields::NONE).summary.kinetic_energy;
     if b.step(1).is_err() {
         return Some((true, 0));
@@ -181,12 +244,53 @@ fn grows(bed: Bed, method: Method, e: f64, dt: f64) -> Option<(bool, usize)> {
     Some((!bounded, contacts))
 }
 
+/// A settled bed's test: its residual imbalance moves it slowly, so the
+/// energy says little; a mode beyond the limit flips sign every step
+/// (leapfrog's eigenvalue below -1), so its growth shows in the change of
+/// the velocities from one step to the next, sum |v_n+1 - v_n|^2, which the
+/// slow motion hardly feeds.
+fn alternation_grows(b: &mut dyn dem_core::Backend) -> Option<(bool, usize)> {
+    let fields = Fields {
+        velocities: true,
+        ..Fields::NONE
+    };
+    let alternation = |b: &mut dyn dem_core::Backend| -> Option<(f64, usize)> {
+        let v0 = b.query(fields);
+        b.step(1).ok()?;
+        let v1 = b.query(fields);
+        let a: f64 = v0
+            .velocities
+            .iter()
+            .zip(&v1.velocities)
+            .map(|(p, q)| (0..3).map(|k| (q[k] - p[k]).powi(2)).sum::<f64>())
+            .sum();
+        Some((
+            if a.is_finite() { a } else { f64::INFINITY },
+            v1.summary.contacts,
+        ))
+    };
+    let Some((base, contacts)) = alternation(b) else {
+        return Some((true, 0));
+    };
+    for _ in 0..20 {
+        if b.step(SETTLED_STEPS / 20 - 1).is_err() {
+            return Some((true, contacts));
+        }
+        match alternation(b) {
+            Some((a, _)) if a <= GROWTH * base => {}
+            _ => return Some((true, contacts)),
+        }
+    }
+    Some((false, contacts))
+}
+
 /// The bed's beads at static equilibrium (each contact pressed by the weight
 /// above it, K_n d = w) and its walls.
-fn lattice(bed: Bed, m: f64) -> (Vec<dem_core::scene::ParticleSource>, Vec<Wall>) {
+fn lattice(bed: Bed, m: f64) -> (Vec<ParticleSource>, Vec<Wall>) {
     let (n_side, n_up) = match bed {
         Bed::Column => (1, Bed::COLUMN),
         Bed::Cubic => (Bed::SIDE, Bed::SIDE),
+        Bed::Poured => unreachable!("a poured bed is settled, not placed"),
     };
     let squeeze = if n_side > 1 { SQUEEZE } else { 0.0 };
     let pitch = 2.0 * R - squeeze;
@@ -253,5 +357,23 @@ mod tests {
         // Four between two walls: 2 sin(2 pi / 5) = 1.9021.
         assert!((Bed::Cubic.omega_max() - 1.902_113).abs() < 1e-6);
         assert!((zeta(1.0)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_lattices_networks_have_the_chains_highest_frequency() {
+        // The stiffness matrix of a lattice's springs separates into its
+        // chains: its largest eigenvalue is the chain formula's, to rounding.
+        let (m, _) = Body::Sphere.mass_and_half_width();
+        for bed in [Bed::Column, Bed::Cubic] {
+            let (particles, walls) = lattice(bed, m);
+            let net = poured::network(&positions_of(&particles), &walls);
+            assert!(
+                (net.omega_max / bed.omega_max() - 1.0).abs() < 1e-12,
+                "{}: {} against {}",
+                bed.label(),
+                net.omega_max,
+                bed.omega_max()
+            );
+        }
     }
 }

@@ -9,6 +9,7 @@ mod bounce;
 mod degenerate;
 mod hopper;
 mod impact;
+mod poured;
 mod report;
 mod rest;
 mod scenes;

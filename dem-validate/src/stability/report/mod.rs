@@ -441,7 +441,15 @@ fn dense_beds(md: &mut String, beds: &[super::bed::Critical]) {
          the integrators here approximate (the wall contacts' dashpots also differ from the pairs'): \
          compared, not asserted. f64 only: f32's rounding of a position (~2e-9 m here) is a tenth of the \
          top contact's static overlap, and the bed would not be the linear system the formula is of.\n\n\
-         | bed | coordination | method | e | contacts at start | single contact dt / t_c | bed formula dt / t_c | measured dt / t_c | measured / formula |\n\
+         The random bed (dem-validate/src/stability/poured.rs): 216 beads on a jittered lattice \
+         dropped into a box 15 R square, settled for 2 s frictionless at e = 0.05 (to speeds of about \
+         1e-5 m/s), then restarted with random velocities of 1e-6 m/s per axis; its w_max is the \
+         largest eigenvalue of the settled contact network's stiffness matrix (K n n^T per contact, \
+         translations only). Its residual imbalance moves it slowly, so a trial is unstable when the \
+         change of the velocities from one step to the next, sum |v_n+1 - v_n|^2, grows 1e4-fold: a \
+         mode beyond the limit flips sign every step, which the slow motion hardly feeds. The same matrix for the lattices gives their chains' formula to \
+         1e-12 (a unit test).\n\n\
+         | bed | contacts per bead | method | e | contacts at start | single contact dt / t_c | bed formula dt / t_c | measured dt / t_c | measured / formula |\n\
          |---|---|---|---|---|---|---|---|---|",
         super::bed::BISECTIONS
     )
@@ -456,9 +464,9 @@ fn dense_beds(md: &mut String, beds: &[super::bed::Critical]) {
         };
         writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {:.4} | {:.4} | {measured} | {ratio} |",
+            "| {} | {:.2} | {} | {} | {} | {:.4} | {:.4} | {measured} | {ratio} |",
             c.bed.label(),
-            c.bed.coordination(),
+            c.mean_contacts,
             c.method.label(),
             c.e,
             c.contacts,
