@@ -277,15 +277,12 @@ pub struct MapSeries {
 /// A log-log chart of `series` with vertical marks (x, label); breakdowns
 /// drawn as crosses along the top, each curve's own row, with the class's
 /// first letter. Points that are not positive and finite are left out.
-/// Without `text` (a bitmap: plotters has no font here) no words are drawn:
-/// no title, tick labels, legend or letters.
 pub fn log_map_on<DB: DrawingBackend>(
     root: DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     (x_desc, y_desc): (&str, &str),
     series: &[MapSeries],
     marks: &[(f64, &str)],
-    text: bool,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
@@ -312,32 +309,21 @@ pub fn log_map_on<DB: DrawingBackend>(
         (1e-3, 1.0)
     };
     let mut builder = ChartBuilder::on(&root);
-    builder.margin(15);
-    if text {
-        builder
-            .caption(title, ("sans-serif", 20))
-            .x_label_area_size(40)
-            .y_label_area_size(70);
-    }
+    builder
+        .margin(15)
+        .caption(title, ("sans-serif", 20))
+        .x_label_area_size(40)
+        .y_label_area_size(70);
     let mut chart = builder
         .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
         .map_err(err)?;
-    if text {
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .y_label_formatter(&|y| format!("{y:.0e}"))
-            .draw()
-            .map_err(err)?;
-    } else {
-        chart
-            .configure_mesh()
-            .x_labels(0)
-            .y_labels(0)
-            .draw()
-            .map_err(err)?;
-    }
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()
+        .map_err(err)?;
     for &(x, label) in marks {
         chart
             .draw_series(LineSeries::new(
@@ -345,9 +331,6 @@ pub fn log_map_on<DB: DrawingBackend>(
                 BLACK.mix(0.4).stroke_width(1),
             ))
             .map_err(err)?;
-        if !text {
-            continue;
-        }
         chart
             .draw_series(std::iter::once(Text::new(
                 label.to_string(),
@@ -372,9 +355,7 @@ pub fn log_map_on<DB: DrawingBackend>(
         let line = chart
             .draw_series(LineSeries::new(pts.iter().copied(), style))
             .map_err(err)?;
-        if text {
-            line.label(s.label.clone()).legend(line_key(colour));
-        }
+        line.label(s.label.clone()).legend(line_key(colour));
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))
             .map_err(err)?;
@@ -388,9 +369,6 @@ pub fn log_map_on<DB: DrawingBackend>(
                     colour.stroke_width(2),
                 )))
                 .map_err(err)?;
-            if !text {
-                continue;
-            }
             chart
                 .draw_series(std::iter::once(Text::new(
                     class.chars().next().unwrap_or('?').to_string(),
@@ -400,9 +378,7 @@ pub fn log_map_on<DB: DrawingBackend>(
                 .map_err(err)?;
         }
     }
-    if text {
-        draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
-    }
+    draw_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
     root.present().map_err(err)
 }
 
@@ -415,7 +391,7 @@ pub fn log_map(
     marks: &[(f64, &str)],
 ) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
-    log_map_on(root, title, axes, series, marks, true)
+    log_map_on(root, title, axes, series, marks)
 }
 
 /// [`log_map_on`] as a PNG file, lettered like the SVG.
@@ -427,7 +403,7 @@ pub fn log_map_png(
     marks: &[(f64, &str)],
 ) -> Result<(), String> {
     write_png(path, (900, 560), |root| {
-        log_map_on(root, title, axes, series, marks, true)
+        log_map_on(root, title, axes, series, marks)
     })
 }
 

@@ -3,10 +3,11 @@
 //! (six layers of equal count, bottom to top) and by lateral place
 //! (xi = |x - axis| / local half-width: "axis" xi < 1/3, "wall" xi > 2/3).
 //!
-//! Criterion (stated in the report): a run is **funnel flow** when the bottom
-//! layer's wall particles leave (median) after the top layer's axis particles
-//! or never (a stagnant zone: last in, first out); otherwise **mass flow**
-//! (first in, first out, the whole bed moving).
+//! Layer order (described in the report; the mass flow index of Ketterhagen
+//! et al. 2009 decides the pattern, suite/hopper/patterns.rs): a run looks
+//! like **funnel flow** when the bottom layer's wall particles leave (median)
+//! after the top layer's axis particles or never (a stagnant zone: last in,
+//! first out); otherwise like **mass flow** (first in, first out).
 //!
 //! Intermittency: the discharge counted in windows of `WINDOW` s over the
 //! steady part (the 20th to the 80th percentile of the discharges), its coefficient of

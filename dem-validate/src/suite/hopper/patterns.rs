@@ -20,8 +20,8 @@ pub(super) fn flow_pattern_section(
          count, 1 = bottom) and by its lateral place xi = |x - axis| / local half-width (axis: \
          xi < 1/3; wall: xi > 2/3; the local half-width narrows along the sloping floors). \
          Times are medians over the tagged particles, s after the gate; a particle that never \
-         leaves counts as later than any (\"stays\" when more than half stay). **Criterion:** a \
-         run is *funnel flow* when the bottom layer's wall particles leave after the top layer's \
+         leaves counts as later than any (\"stays\" when more than half stay). **Layer order** (a \
+         description; the mass flow index below decides): a run looks like *funnel flow* when the bottom layer's wall particles leave after the top layer's \
          axis particles, or never (last in, first out: a channel over the outlet drains the top \
          first while the sides stand); otherwise *mass flow* (first in, first out). Stagnant: \
          the fraction of the fill that never left and moved less than one diameter. \
