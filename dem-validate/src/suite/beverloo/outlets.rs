@@ -415,11 +415,8 @@ pub(super) fn heights(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Fai
             rates.push(m.rate.kg_s);
         }
         if !rates.is_empty() {
-            let (m, sd) = mean_sd(&rates);
-            // Standard error of the mean: the measured spread, at least the
-            // LIGGGHTS seeds' relative spread of one run.
-            let se = sd.max(PACKING_SPREAD * m) / (rates.len() as f64).sqrt();
-            per_height.push((h, m, se));
+            let (m, _) = mean_sd(&rates);
+            per_height.push((h, m, rates));
         }
     }
     let b = example.expect("heights are given");
@@ -432,28 +429,54 @@ pub(super) fn heights(ctx: &Ctx, p: &Plan, runs: &Runs) -> Result<SeriesOut, Fai
         p.heights,
         if ctx.quick { " --quick" } else { "" }
     );
-    let deep: Vec<&(f64, f64, f64)> = per_height.iter().filter(|x| x.0 >= 1.0).collect();
+    let deep: Vec<&(f64, f64, Vec<f64>)> = per_height.iter().filter(|x| x.0 >= 1.0).collect();
     for pair in deep.windows(2) {
         let (a, b) = (pair[0], pair[1]);
-        let tol = 3.0 * (a.2 * a.2 + b.2 * b.2).sqrt();
-        checks.push(Check::assert(
-            format!(
-                "fill height: the rate is the same at {:.1} and {:.1} box widths",
-                a.0, b.0
-            ),
-            format!("difference within 3 combined standard errors = {tol:.4} kg/s"),
-            format!("{:.4} vs {:.4} kg/s", a.1, b.1),
-            (a.1 - b.1).abs() <= tol,
-        ));
+        let name = format!(
+            "fill height: the rate is the same at {:.1} and {:.1} box widths",
+            a.0, b.0
+        );
+        // The same packings' seeds at both heights: the pooled two-sample
+        // t at 99 % (docs/COMPARE.md check 3), with the shift it would find.
+        match crate::compare::bulk::two_sample(&a.2, &b.2, 0.0) {
+            Some(t) => checks.push(Check::assert(
+                name,
+                format!(
+                    "difference within the 99 % allowance +-{:.4} kg/s (pooled t, {} df; detects \
+                     {:.4} kg/s, {:.1} %, with 80 % power)",
+                    t.allowed,
+                    t.df,
+                    t.delta_min,
+                    100.0 * t.delta_min / t.mean_r
+                ),
+                format!("{:.4} vs {:.4} kg/s", a.1, b.1),
+                (t.mean_c - t.mean_r).abs() <= t.allowed,
+            )),
+            None => {
+                // One packing each (the quick form): no spread of its own, so
+                // one run's spread from the LIGGGHTS seeds, 3 standard errors.
+                let tol = 3.0 * PACKING_SPREAD * a.1.hypot(b.1);
+                checks.push(Check::assert(
+                    name,
+                    format!(
+                        "one packing each: difference within 3 combined standard errors of one \
+                         run (the LIGGGHTS seeds' 3.7 %) = {tol:.4} kg/s"
+                    ),
+                    format!("{:.4} vs {:.4} kg/s", a.1, b.1),
+                    (a.1 - b.1).abs() <= tol,
+                ))
+            }
+        }
     }
     if let (Some(s), Some(d)) = (per_height.first(), per_height.last()) {
         let _ = writeln!(
             body,
             "Shallowest ({:.1} widths) against deepest ({:.1} widths): {:.4} against {:.4} kg/s \
-             ({:+.1} %), reported. The deep fills are compared within 3 combined standard errors \
-             of their means; a run's standard error is its packings' spread, at least the \
-             LIGGGHTS seeds' 3.7 % of one run (22 / 596 p/s, docs/reference/peer-codes.md section 1), over \
-             sqrt(packings).\n",
+             ({:+.1} %), reported. The deep fills are compared by the pooled two-sample t at 99 % \
+             over their packings (docs/COMPARE.md check 3), each with the shift it would detect \
+             with 80 % power: a pass below that shift is no evidence of equality (one packing \
+             each: within 3 combined standard errors of one run, the LIGGGHTS seeds' 3.7 %, \
+             docs/reference/peer-codes.md section 1).\n",
             s.0,
             d.0,
             s.1,
