@@ -23,7 +23,7 @@
 
 use super::scenes::{self, Body, K, R};
 use super::{poured, Method};
-use dem_core::scene::{ParticleSource, Wall, WallShape};
+use dem_core::scene::{ParticleSource, Wall};
 use dem_core::Fields;
 use nalgebra::UnitQuaternion;
 
@@ -328,19 +328,11 @@ fn lattice(bed: Bed, m: f64) -> (Vec<ParticleSource>, Vec<Wall>) {
             }
         }
     }
-    let mut walls = vec![scenes::floor()];
-    if n_side > 1 {
-        let at = half + R - squeeze;
-        for (name, normal) in [
-            ("x-", [1.0, 0.0, 0.0]),
-            ("x+", [-1.0, 0.0, 0.0]),
-            ("y-", [0.0, 1.0, 0.0]),
-            ("y+", [0.0, -1.0, 0.0]),
-        ] {
-            let point = [-normal[0] * at, -normal[1] * at, 0.0];
-            walls.push(scenes::wall(name, WallShape::Plane { point, normal }));
-        }
-    }
+    let walls = if n_side > 1 {
+        scenes::open_box(half + R - squeeze)
+    } else {
+        vec![scenes::floor()]
+    };
     (particles, walls)
 }
 

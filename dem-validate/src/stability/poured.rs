@@ -27,18 +27,7 @@ pub struct Network {
 
 /// The box: a floor and four side walls, SIDE * PITCH radii across.
 pub fn walls() -> Vec<Wall> {
-    let at = 0.5 * SIDE as f64 * PITCH * R;
-    let mut walls = vec![scenes::floor()];
-    for (name, normal) in [
-        ("x-", [1.0, 0.0, 0.0]),
-        ("x+", [-1.0, 0.0, 0.0]),
-        ("y-", [0.0, 1.0, 0.0]),
-        ("y+", [0.0, -1.0, 0.0]),
-    ] {
-        let point = [-normal[0] * at, -normal[1] * at, 0.0];
-        walls.push(scenes::wall(name, WallShape::Plane { point, normal }));
-    }
-    walls
+    scenes::open_box(0.5 * SIDE as f64 * PITCH * R)
 }
 
 /// The beads after the pour has settled, in id order; `None` when a run fails.

@@ -124,6 +124,21 @@ pub fn floor() -> Wall {
     )
 }
 
+/// A floor and four side walls whose faces stand `at` from the z axis.
+pub fn open_box(at: f64) -> Vec<Wall> {
+    let mut walls = vec![floor()];
+    for (name, normal) in [
+        ("x-", [1.0, 0.0, 0.0]),
+        ("x+", [-1.0, 0.0, 0.0]),
+        ("y-", [0.0, 1.0, 0.0]),
+        ("y+", [0.0, -1.0, 0.0]),
+    ] {
+        let point = [-normal[0] * at, -normal[1] * at, 0.0];
+        walls.push(wall(name, WallShape::Plane { point, normal }));
+    }
+    walls
+}
+
 /// The one place the map writes a `Scene`: everything else takes its defaults.
 pub fn scene(
     dt: f64,

@@ -422,6 +422,17 @@ fn beds_csv(beds: &[super::bed::Critical]) -> String {
     crate::rows::file(&rows)
 }
 
+/// A bisected limit's cells: the bracket, and its middle over the formula.
+fn bracket_cells(measured: Option<(f64, f64)>, formula: f64) -> (String, String) {
+    match measured {
+        Some((lo, hi)) => (
+            format!("{lo:.4} to {hi:.4}"),
+            format!("{:.4}", 0.5 * (lo + hi) / formula),
+        ),
+        None => ("not bracketed".into(), "-".into()),
+    }
+}
+
 /// The dense beds' critical steps beside their formula and the single contact's.
 fn dense_beds(md: &mut String, beds: &[super::bed::Critical]) {
     writeln!(
@@ -455,13 +466,7 @@ fn dense_beds(md: &mut String, beds: &[super::bed::Critical]) {
     )
     .unwrap();
     for c in beds {
-        let (measured, ratio) = match c.measured {
-            Some((lo, hi)) => (
-                format!("{lo:.4} to {hi:.4}"),
-                format!("{:.4}", 0.5 * (lo + hi) / c.formula),
-            ),
-            None => ("not bracketed".into(), "-".into()),
-        };
+        let (measured, ratio) = bracket_cells(c.measured, c.formula);
         writeln!(
             md,
             "| {} | {:.2} | {} | {} | {} | {:.4} | {:.4} | {measured} | {ratio} |",

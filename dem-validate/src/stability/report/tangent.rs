@@ -29,13 +29,7 @@ pub fn section(md: &mut String, springs: &[SpringLimit], chatters: &[Chatter]) {
     )
     .unwrap();
     for c in springs {
-        let (measured, ratio) = match c.measured {
-            Some((lo, hi)) => (
-                format!("{lo:.4} to {hi:.4}"),
-                format!("{:.4}", 0.5 * (lo + hi) / c.formula),
-            ),
-            None => ("not bracketed".into(), "-".into()),
-        };
+        let (measured, ratio) = super::bracket_cells(c.measured, c.formula);
         writeln!(
             md,
             "| {} | {} | {} | {} | {:.4} | {:.4} | {measured} | {ratio} |",
