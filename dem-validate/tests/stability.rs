@@ -77,14 +77,10 @@ fn dense_beds_break_where_their_highest_mode_says(out: &std::path::Path) {
         let (lo, hi, formula) = (num("stable"), num("unstable"), num("formula"));
         let mid = 0.5 * (lo + hi);
         // The poured bed creeps at ~1e-5 m/s over a trial, so its network is
-        // fixed only nearly: 2e-3 (measured 1e-3 at most).
-        let tolerance = if f[col("bed")].contains("poured") {
-            2e-3
-        } else {
-            1e-3
-        };
+        // fixed only nearly: measured within 1e-4 of its formula, like the
+        // lattices, which leaves the same 1e-3 room.
         assert!(
-            (mid / formula - 1.0).abs() < tolerance,
+            (mid / formula - 1.0).abs() < 1e-3,
             "{l}: measured {lo}..{hi} against the formula {formula}"
         );
         assert!(

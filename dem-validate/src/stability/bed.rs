@@ -15,7 +15,7 @@
 //! limit is w0 / w_max of it, whatever the number of contacts as such.
 //!
 //! A third bed is random: 216 beads poured into a box and settled
-//! (frictionless, e = 0.05), then restarted at rest. Its
+//! (frictionless, e = 0.05), then restarted. Its
 //! w_max is the largest eigenvalue of the settled contact network's
 //! stiffness matrix (K n n^T blocks, translations only: frictionless
 //! spheres feel no torque; the preload's transverse stiffness, F / L, is
@@ -33,14 +33,13 @@ const G: f64 = 9.81;
 const SEED: f64 = 1e-6;
 /// Lateral overlap of the cubic bed's squeeze, m.
 const SQUEEZE: f64 = 1e-8;
-/// Steps of each trial, and the growth of the kinetic energy that calls it
-/// unstable (a stable bed's stays within a few times its start).
+/// Steps of each trial, and the growth of the positions' second difference
+/// that calls it unstable (a stable bed's stays within a few times its start).
 const STEPS: u64 = 20_000;
 const GROWTH: f64 = 1e4;
 pub const BISECTIONS: u32 = 14;
 /// A settled bed's trial: short, since its slow creep (~1e-5 m/s) changes
-/// the network over a long one (20000 steps put symplectic Euler's limit
-/// 0.6 % below the network's, 4000 steps 0.1 %).
+/// its network over a long one.
 const SETTLED_STEPS: u64 = 4_000;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -103,8 +102,8 @@ struct Packing {
     walls: Vec<Wall>,
     omega_max: f64,
     mean_contacts: f64,
-    /// Settled by a run rather than placed at its equilibrium: its residual
-    /// imbalance moves it (`alternation_grows`).
+    /// Settled by a run rather than placed at its equilibrium: it creeps,
+    /// so its trials are short.
     settled: bool,
 }
 
@@ -209,9 +208,18 @@ fn critical(bed: Bed, packing: &Packing, method: Method, e: f64) -> Critical {
     c
 }
 
-/// Whether the bed's kinetic energy grows at step `dt` (a stopped run
-/// grows), with the contacts in force after the first step; `None` when the
-/// model cannot be built.
+/// Whether the bed's oscillation grows at step `dt` (a stopped run grows),
+/// with the contacts in force after the first step; `None` when the model
+/// cannot be built.
+///
+/// The measure is the positions' second difference from step to step,
+/// sum |x_n+1 - 2 x_n + x_n-1|^2: a mode beyond the limit flips sign every
+/// step (leapfrog's eigenvalue below -1), which this weighs most, while a
+/// settled bed's slow creep hardly feeds it. Positions, not velocities: once
+/// such a mode has grown until lightly pressed contacts open, it flips with
+/// a steady amplitude, and velocity Verlet's velocity, reported at whole
+/// steps, is the mean of two opposite half steps, nearly zero (its energy
+/// then called the damped cubic bed stable 13 % past its limit).
 fn grows(packing: &Packing, method: Method, e: f64, dt: f64) -> Option<(bool, usize)> {
     let (m, _) = Body::Sphere.mass_and_half_width();
     let tc = scenes::contact_time(m / 2.0, e);
@@ -224,64 +232,58 @@ fn grows(packing: &Packing, method: Method, e: f64, dt: f64) -> Option<(bool, us
     );
     let model = scenes::model_at(&scene, dt, tc, method.integrator).ok()?;
     let mut b = method.open(&model).ok()?;
-    if packing.settled {
-        return alternation_grows(&mut *b);
-    }
-    let ke0 = b.query(Fields::NONE).summary.kinetic_energy;
-    if b.step(1).is_err() {
-        return Some((true, 0));
-    }
-    let contacts = b.query(Fields::NONE).summary.contacts;
-    let mut peak = 0.0f64;
-    for _ in 0..20 {
-        if b.step(STEPS / 20).is_err() {
-            return Some((true, contacts));
-        }
-        peak = peak.max(b.query(Fields::NONE).summary.kinetic_energy);
-    }
-    // A NaN energy is a blow-up too.
-    let bounded = peak.is_finite() && peak <= GROWTH * ke0;
-    Some((!bounded, contacts))
-}
-
-/// A settled bed's test: its residual imbalance moves it slowly, so the
-/// energy says little; a mode beyond the limit flips sign every step
-/// (leapfrog's eigenvalue below -1), so its growth shows in the change of
-/// the velocities from one step to the next, sum |v_n+1 - v_n|^2, which the
-/// slow motion hardly feeds.
-fn alternation_grows(b: &mut dyn dem_core::Backend) -> Option<(bool, usize)> {
-    let fields = Fields {
-        velocities: true,
-        ..Fields::NONE
+    let steps = if packing.settled {
+        SETTLED_STEPS
+    } else {
+        STEPS
     };
-    let alternation = |b: &mut dyn dem_core::Backend| -> Option<(f64, usize)> {
-        let v0 = b.query(fields);
-        b.step(1).ok()?;
-        let v1 = b.query(fields);
-        let a: f64 = v0
-            .velocities
-            .iter()
-            .zip(&v1.velocities)
-            .map(|(p, q)| (0..3).map(|k| (q[k] - p[k]).powi(2)).sum::<f64>())
-            .sum();
-        Some((
-            if a.is_finite() { a } else { f64::INFINITY },
-            v1.summary.contacts,
-        ))
-    };
-    let Some((base, contacts)) = alternation(b) else {
+    let Some((base, contacts)) = flips(&mut *b) else {
         return Some((true, 0));
     };
     for _ in 0..20 {
-        if b.step(SETTLED_STEPS / 20 - 1).is_err() {
+        if b.step(steps / 20 - 2).is_err() {
             return Some((true, contacts));
         }
-        match alternation(b) {
+        match flips(&mut *b) {
             Some((a, _)) if a <= GROWTH * base => {}
             _ => return Some((true, contacts)),
         }
     }
     Some((false, contacts))
+}
+
+/// The second difference of the positions over the next two steps, summed
+/// over the beads, and the contacts in force; `None` when a step fails.
+fn flips(b: &mut dyn dem_core::Backend) -> Option<(f64, usize)> {
+    let fields = Fields {
+        positions: true,
+        ..Fields::NONE
+    };
+    // In id order: a neighbour rebuild may re-sort the backend's own.
+    let by_id = |st: &dem_core::State| {
+        let mut x = vec![[0.0; 3]; st.ids.len()];
+        for (i, &id) in st.ids.iter().enumerate() {
+            x[id as usize] = st.positions[i];
+        }
+        x
+    };
+    let x0 = by_id(&b.query(fields));
+    b.step(1).ok()?;
+    let st = b.query(fields);
+    let x1 = by_id(&st);
+    b.step(1).ok()?;
+    let x2 = by_id(&b.query(fields));
+    let a: f64 = (0..x0.len())
+        .map(|i| {
+            (0..3)
+                .map(|k| (x2[i][k] - 2.0 * x1[i][k] + x0[i][k]).powi(2))
+                .sum::<f64>()
+        })
+        .sum();
+    Some((
+        if a.is_finite() { a } else { f64::INFINITY },
+        st.summary.contacts,
+    ))
 }
 
 /// The bed's beads at static equilibrium (each contact pressed by the weight

@@ -322,3 +322,72 @@ mod tests {
         assert_eq!(chatter_theory(2.0, 1e-5).0, -2.5);
     }
 }
+
+#[cfg(test)]
+mod probe {
+    use super::*;
+    fn grows_n(method: Method, e: f64, dt: f64) -> bool {
+        let (m, tc) = bead(e);
+        let scene = scenes::scene(
+            dt,
+            [0.0, 0.0, -G],
+            scenes::material(e, 0.0),
+            vec![scenes::particle(
+                Body::Sphere,
+                [0.0, 0.0, R - m * G / K],
+                [0.0, 0.0, 1e-6],
+                UnitQuaternion::identity(),
+            )],
+            vec![scenes::floor()],
+        );
+        let model = scenes::model_at(&scene, dt, 0.5 * tc, method.integrator).unwrap();
+        let mut b = method.open(&model).unwrap();
+        let f = Fields {
+            forces: true,
+            ..Fields::NONE
+        };
+        if b.step(STEPS - WINDOW).is_err() {
+            return true;
+        }
+        let mut peak = 0.0f64;
+        for _ in 0..WINDOW {
+            if b.step(1).is_err() {
+                return true;
+            }
+            let x = (b.query(f).forces[0][2]).abs();
+            peak = if x.is_finite() {
+                peak.max(x)
+            } else {
+                f64::INFINITY
+            };
+        }
+        // weight m g; oscillation amplitude K * 1e-6 / w0
+        let amp = K * 1e-6 / (K / m).sqrt();
+        peak > 100.0 * amp
+    }
+    #[test]
+    #[ignore]
+    fn probe_wall_dashpot() {
+        for e in [1.0, 0.4] {
+            let (m, tc) = bead(e);
+            let w0 = (K / m).sqrt();
+            let z = zeta(e);
+            let formula = limit(w0, z, tc);
+            for method in [Method::ALL[0], Method::ALL[1]] {
+                let (mut lo, mut hi) = (0.05, 1.2);
+                for _ in 0..16 {
+                    let mid = 0.5 * (lo + hi);
+                    if grows_n(method, e, mid * tc) {
+                        hi = mid
+                    } else {
+                        lo = mid
+                    }
+                }
+                println!(
+                    "e {e} {:?}: formula {formula:.4} measured {lo:.4}..{hi:.4}",
+                    method.integrator
+                );
+            }
+        }
+    }
+}

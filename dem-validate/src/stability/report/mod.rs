@@ -442,23 +442,25 @@ fn dense_beds(md: &mut String, beds: &[super::bed::Critical]) {
          the step. Frictionless beads (dem-validate/src/stability/bed.rs) at static equilibrium under \
          gravity, every contact pressed (K_n d = the weight above it; the cubic bed squeezed 1e-8 m \
          between side walls), seeded by alternating velocities of 1e-6 m/s; the step bisected {} times \
-         between 0.1 and 1.2 t_c, a trial of 20000 steps unstable when its kinetic energy grows 1e4-fold \
-         (or a guard stops it). t_c is the pair's contact time at that e. Formula: w_max dt = \
+         between 0.1 and 1.2 t_c, a trial of 20000 steps unstable when the positions' second difference \
+         from step to step, sum |x_n+1 - 2 x_n + x_n-1|^2, grows 1e4-fold (or a guard stops it): a \
+         mode beyond the limit flips sign every step, and positions, not velocities, because once \
+         it has grown until lightly pressed contacts open it flips with a steady amplitude that \
+         velocity Verlet's whole-step velocity (the mean of two opposite half steps) hides. t_c is the pair's contact time at that e. Formula: w_max dt = \
          2 (sqrt(1 + z^2) - z), w_max the bed's highest mode (chains of n beads along each axis: \
          2 sqrt(K/m) sin((2n - 1) pi / (2 (2n + 1))) on one wall, 2 sqrt(K/m) sin(n pi / (2 (n + 1))) \
          between two), z its damping ratio (z of the pair times sqrt(lambda / 2)); the single contact's \
          with w0 = sqrt(2 K / m) and z. At e = 1 (no dashpot) the formula is exact for leapfrog; at \
-         e = 0.4 it is the central-difference limit with the damping on the half-step velocity, which \
-         the integrators here approximate (the wall contacts' dashpots also differ from the pairs'): \
+         e = 0.4 it is the central-difference limit with the damping on the half-step velocity for \
+         proportional damping, which the wall contacts' dashpots (m_eff = m, not m / 2) break: \
          compared, not asserted. f64 only: f32's rounding of a position (~2e-9 m here) is a tenth of the \
          top contact's static overlap, and the bed would not be the linear system the formula is of.\n\n\
          The random bed (dem-validate/src/stability/poured.rs): 216 beads on a jittered lattice \
          dropped into a box 15 R square, settled for 2 s frictionless at e = 0.05 (to speeds of about \
          1e-5 m/s), then restarted with random velocities of 1e-6 m/s per axis; its w_max is the \
          largest eigenvalue of the settled contact network's stiffness matrix (K n n^T per contact, \
-         translations only). Its residual imbalance moves it slowly, so a trial is unstable when the \
-         change of the velocities from one step to the next, sum |v_n+1 - v_n|^2, grows 1e4-fold: a \
-         mode beyond the limit flips sign every step, which the slow motion hardly feeds. The same matrix for the lattices gives their chains' formula to \
+         translations only). It creeps (its residual imbalance), which the second difference hardly \
+         sees, and its trials are 4000 steps, over which its network stays put. The same matrix for the lattices gives their chains' formula to \
          1e-12 (a unit test).\n\n\
          | bed | contacts per bead | method | e | contacts at start | single contact dt / t_c | bed formula dt / t_c | measured dt / t_c | measured / formula |\n\
          |---|---|---|---|---|---|---|---|---|",
