@@ -323,10 +323,16 @@ mod tests {
     }
 }
 
+/// The normal contact's own limit, measured the same way, as the spring's
+/// baseline: a bead resting on the floor, kicked along z.
 #[cfg(test)]
-mod probe {
+mod normal {
     use super::*;
-    fn grows_n(method: Method, e: f64, dt: f64) -> bool {
+
+    /// Whether the bead's contact force oscillation, at the end of the
+    /// trial, is 100 times the stable amplitude K v / w0 (its total force
+    /// is zero at rest: the contact carries the weight).
+    fn grows(method: Method, e: f64, dt: f64) -> bool {
         let (m, tc) = bead(e);
         let scene = scenes::scene(
             dt,
@@ -335,14 +341,14 @@ mod probe {
             vec![scenes::particle(
                 Body::Sphere,
                 [0.0, 0.0, R - m * G / K],
-                [0.0, 0.0, 1e-6],
+                [0.0, 0.0, SEED],
                 UnitQuaternion::identity(),
             )],
             vec![scenes::floor()],
         );
         let model = scenes::model_at(&scene, dt, 0.5 * tc, method.integrator).unwrap();
         let mut b = method.open(&model).unwrap();
-        let f = Fields {
+        let fields = Fields {
             forces: true,
             ..Fields::NONE
         };
@@ -354,38 +360,39 @@ mod probe {
             if b.step(1).is_err() {
                 return true;
             }
-            let x = (b.query(f).forces[0][2]).abs();
-            peak = if x.is_finite() {
-                peak.max(x)
+            let f = b.query(fields).forces[0][2].abs();
+            peak = if f.is_finite() {
+                peak.max(f)
             } else {
                 f64::INFINITY
             };
         }
-        // weight m g; oscillation amplitude K * 1e-6 / w0
-        let amp = K * 1e-6 / (K / m).sqrt();
-        peak > 100.0 * amp
+        peak > GROWTH * K * SEED / (K / m).sqrt()
     }
+
     #[test]
-    #[ignore]
-    fn probe_wall_dashpot() {
+    fn a_bead_on_the_floor_breaks_where_the_damped_leapfrog_says() {
+        // w0 dt = 2 (sqrt(1 + z^2) - z) with the dashpot on the half-step
+        // velocity (docs/PHYSICS.md section 9), both schemes: the bracket
+        // (1.15 t_c / 2^16) holds it to 1e-3.
         for e in [1.0, 0.4] {
             let (m, tc) = bead(e);
-            let w0 = (K / m).sqrt();
-            let z = zeta(e);
-            let formula = limit(w0, z, tc);
+            let formula = limit((K / m).sqrt(), zeta(e), tc);
             for method in [Method::ALL[0], Method::ALL[1]] {
                 let (mut lo, mut hi) = (0.05, 1.2);
                 for _ in 0..16 {
                     let mid = 0.5 * (lo + hi);
-                    if grows_n(method, e, mid * tc) {
+                    if grows(method, e, mid * tc) {
                         hi = mid
                     } else {
                         lo = mid
                     }
                 }
-                println!(
-                    "e {e} {:?}: formula {formula:.4} measured {lo:.4}..{hi:.4}",
-                    method.integrator
+                let mid = 0.5 * (lo + hi);
+                assert!(
+                    (mid / formula - 1.0).abs() < 1e-3,
+                    "e {e}, {}: {lo}..{hi} against {formula}",
+                    method.label()
                 );
             }
         }
