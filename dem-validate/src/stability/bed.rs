@@ -23,6 +23,8 @@
 
 use super::scenes::{self, Body, K, R};
 use super::{poured, Method};
+use dem_core::model::time_step::critical_step;
+use dem_core::physics::material::damping_ratio;
 use dem_core::scene::{ParticleSource, Wall};
 use dem_core::Fields;
 use nalgebra::UnitQuaternion;
@@ -159,12 +161,6 @@ pub fn study(quick: bool) -> Vec<Critical> {
     out
 }
 
-/// Damping ratio of the linear law at restitution e.
-fn zeta(e: f64) -> f64 {
-    let l = e.ln();
-    -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
-}
-
 fn critical(bed: Bed, packing: &Packing, method: Method, e: f64) -> Critical {
     let (m, _) = Body::Sphere.mass_and_half_width();
     let tc = scenes::contact_time(m / 2.0, e);
@@ -175,9 +171,9 @@ fn critical(bed: Bed, packing: &Packing, method: Method, e: f64) -> Critical {
     // is the same multiple of its spring (C / K = 2 z sqrt(m / 2K)), so a mode
     // of the pairs has z sqrt(lambda / 2) (lambda = (w / sqrt(K/m))^2); the
     // wall contacts' dashpots (m_eff = m) break that a little.
-    let z = zeta(e);
+    let z = damping_ratio(e);
     let z_bed = z * (packing.omega_max.powi(2) / 2.0).sqrt();
-    let limit = |w: f64, z: f64| 2.0 / w * ((1.0 + z * z).sqrt() - z) / tc;
+    let limit = |w: f64, z: f64| critical_step(w, z) / tc;
     let mut c = Critical {
         bed,
         method,
@@ -350,7 +346,7 @@ mod tests {
         assert!(Bed::Column.omega_max() < 2.0);
         // Four between two walls: 2 sin(2 pi / 5) = 1.9021.
         assert!((Bed::Cubic.omega_max() - 1.902_113).abs() < 1e-6);
-        assert!((zeta(1.0)).abs() < 1e-15);
+        assert!(damping_ratio(1.0).abs() < 1e-15);
     }
 
     #[test]

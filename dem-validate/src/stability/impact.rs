@@ -60,20 +60,20 @@ pub fn jobs(ratios: &[f64], quick: bool) -> Vec<Job> {
     jobs
 }
 
-/// (e_measured - e) / e of two bodies meeting head-on at V0 each, averaged
-/// over the phase of first touch.
-fn restitution(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
-    let mut row = Row::new("restitution", body, method, ratio);
+/// The row of `question`: `one(phase)`'s signed error averaged over the
+/// phases of first touch, or the first breakdown of any phase.
+fn over_phases(
+    question: &'static str,
+    (body, method, ratio): (Body, Method, f64),
+    quick: bool,
+    one: impl Fn(f64) -> Result<f64, Outcome>,
+) -> Row {
+    let mut row = Row::new(question, body, method, ratio);
     let mut errors = Vec::new();
     for phase in phases(quick) {
-        match rebound(body, method, ratio, phase) {
-            Ok(e) if !e.is_finite() => row.outcome = Outcome::BlowUp("non-finite".into()),
-            Ok(e) => {
-                errors.push((e - E) / E);
-                if e > 1.0 {
-                    row.outcome = Outcome::EnergyGain;
-                }
-            }
+        match one(phase) {
+            Ok(v) if v.is_finite() => errors.push(v),
+            Ok(_) => row.outcome = Outcome::BlowUp("non-finite".into()),
             Err(o) => row.outcome = o,
         }
         if row.outcome != Outcome::Fine {
@@ -82,6 +82,20 @@ fn restitution(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
     }
     phase_mean(&mut row, &errors);
     row
+}
+
+/// (e_measured - e) / e of two bodies meeting head-on at V0 each, averaged
+/// over the phase of first touch; a rebound above e = 1 gained energy.
+fn restitution(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
+    over_phases(
+        "restitution",
+        (body, method, ratio),
+        quick,
+        |phase| match rebound(body, method, ratio, phase)? {
+            e if e > 1.0 => Err(Outcome::EnergyGain),
+            e => Ok((e - E) / E),
+        },
+    )
 }
 
 /// The restitution of one head-on impact whose first touch falls `phase`
@@ -119,20 +133,9 @@ fn rebound(body: Body, method: Method, ratio: f64, phase: f64) -> Result<f64, Ou
 /// overlap guard (10 % of the radius) stops the run where the overshoot is
 /// too deep.
 fn peak_overlap(body: Body, method: Method, ratio: f64, quick: bool) -> Row {
-    let mut row = Row::new("peak overlap", body, method, ratio);
-    let mut errors = Vec::new();
-    for phase in phases(quick) {
-        match deepest(body, method, ratio, phase) {
-            Ok(v) if v.is_finite() => errors.push(v),
-            Ok(_) => row.outcome = Outcome::BlowUp("non-finite".into()),
-            Err(o) => row.outcome = o,
-        }
-        if row.outcome != Outcome::Fine {
-            return row;
-        }
-    }
-    phase_mean(&mut row, &errors);
-    row
+    over_phases("peak overlap", (body, method, ratio), quick, |phase| {
+        deepest(body, method, ratio, phase)
+    })
 }
 
 fn deepest(body: Body, method: Method, ratio: f64, phase: f64) -> Result<f64, Outcome> {

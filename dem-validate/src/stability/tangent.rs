@@ -18,7 +18,9 @@
 
 use super::scenes::{self, Body, K, R};
 use super::Method;
+use dem_core::model::time_step::critical_step;
 use dem_core::physics::contact_law::TangentialModel;
+use dem_core::physics::material::damping_ratio;
 use dem_core::scene::Scene;
 use dem_core::Fields;
 use nalgebra::UnitQuaternion;
@@ -94,12 +96,6 @@ fn bead(e: f64) -> (f64, f64) {
     (m, scenes::contact_time(m, e))
 }
 
-/// Damping ratio of the linear law at restitution e.
-fn zeta(e: f64) -> f64 {
-    let l = e.ln();
-    -l / (std::f64::consts::PI.powi(2) + l * l).sqrt()
-}
-
 /// The bead at its static overlap with velocity `v` along x, no spin.
 fn resting_bead(dt: f64, e: f64, mu: f64, v: f64, tangential: TangentialModel) -> Scene {
     let (m, _) = bead(e);
@@ -142,9 +138,10 @@ pub fn springs(quick: bool) -> Vec<SpringLimit> {
     out
 }
 
-/// Leapfrog's limit with the damping on the half-step velocity, dt / t_c.
+/// Leapfrog's limit with the damping on the half-step velocity (the
+/// loader's), dt / t_c.
 fn limit(w: f64, z: f64, tc: f64) -> f64 {
-    2.0 / w * ((1.0 + z * z).sqrt() - z) / tc
+    critical_step(w, z) / tc
 }
 
 fn spring_limit(method: Method, kappa: f64, d: f64, e: f64) -> SpringLimit {
@@ -152,14 +149,14 @@ fn spring_limit(method: Method, kappa: f64, d: f64, e: f64) -> SpringLimit {
     let w0 = (K / m).sqrt();
     let w_t = (kappa * K * SPIN_FACTOR / m).sqrt();
     // C_t = d C_n = d 2 z sqrt(K m); z_t = C_t / (2 sqrt(K_t m / 3.5)).
-    let z_t = d * zeta(e) * (SPIN_FACTOR / kappa).sqrt();
+    let z_t = d * damping_ratio(e) * (SPIN_FACTOR / kappa).sqrt();
     let mut c = SpringLimit {
         method,
         stiffness_ratio: kappa,
         damping_ratio: d,
         e,
         formula: limit(w_t, z_t, tc),
-        normal: limit(w0, zeta(e), tc),
+        normal: limit(w0, damping_ratio(e), tc),
         measured: None,
     };
     let (mut lo, mut hi) = (0.02, 1.2);
@@ -377,7 +374,7 @@ mod normal {
         // (1.15 t_c / 2^16) holds it to 1e-3.
         for e in [1.0, 0.4] {
             let (m, tc) = bead(e);
-            let formula = limit((K / m).sqrt(), zeta(e), tc);
+            let formula = limit((K / m).sqrt(), damping_ratio(e), tc);
             for method in [Method::ALL[0], Method::ALL[1]] {
                 let (mut lo, mut hi) = (0.05, 1.2);
                 for _ in 0..16 {
